@@ -1,0 +1,189 @@
+//! Tabular Q-learning (SPEC §2): a flat Q-table, ε-greedy choice and the update rule.
+
+use rand::{Rng, RngExt};
+
+/// Learning hyperparameters of one agent.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AgentParams {
+    /// Learning rate α ∈ (0, 1]: 1.0 for the deterministic grid world, 0.2 for the cart-pole.
+    pub alpha: f64,
+    /// Discount factor γ ∈ [0, 1] (the paper's λ), default 0.95.
+    pub gamma: f64,
+    /// Exploration probability ε ∈ [0, 1], default 0.1.
+    pub epsilon: f64,
+    /// Initial value of every Q entry, default 0.
+    pub q_init: f64,
+}
+
+impl AgentParams {
+    /// The grid-world defaults: α = 1, γ = 0.95, ε = 0.1, Q₀ = 0.
+    pub const GRIDWORLD: AgentParams = AgentParams {
+        alpha: 1.0,
+        gamma: 0.95,
+        epsilon: 0.1,
+        q_init: 0.0,
+    };
+    /// The cart-pole defaults: α = 0.2 (boxes alias states), γ = 0.95, ε = 0.1, Q₀ = 0.
+    pub const CARTPOLE: AgentParams = AgentParams {
+        alpha: 0.2,
+        gamma: 0.95,
+        epsilon: 0.1,
+        q_init: 0.0,
+    };
+}
+
+/// A Q-table with `A` actions per state, stored as one contiguous row per state.
+#[derive(Debug, Clone, PartialEq)]
+pub struct QTable<const A: usize> {
+    rows: Vec<[f64; A]>,
+}
+
+impl<const A: usize> QTable<A> {
+    /// A table of `n_states` rows, every entry `init`.
+    pub fn new(n_states: usize, init: f64) -> Self {
+        QTable {
+            rows: vec![[init; A]; n_states],
+        }
+    }
+
+    /// Number of states.
+    pub fn n_states(&self) -> usize {
+        self.rows.len()
+    }
+
+    /// The values of every action in `state`.
+    #[inline]
+    pub fn row(&self, state: usize) -> &[f64; A] {
+        &self.rows[state]
+    }
+
+    /// Q(state, action).
+    #[inline]
+    pub fn get(&self, state: usize, action: usize) -> f64 {
+        self.rows[state][action]
+    }
+
+    /// max_a Q(state, a).
+    #[inline]
+    pub fn max(&self, state: usize) -> f64 {
+        let row = &self.rows[state];
+        let mut best = row[0];
+        for &v in &row[1..] {
+            best = best.max(v);
+        }
+        best
+    }
+
+    /// The greedy action, ties broken by lowest index (evaluation).
+    #[inline]
+    pub fn greedy_first(&self, state: usize) -> usize {
+        let row = &self.rows[state];
+        let mut pick = 0;
+        for a in 1..A {
+            if row[a] > row[pick] {
+                pick = a;
+            }
+        }
+        pick
+    }
+
+    /// The greedy action, ties broken uniformly at random (training). Draws from `rng` only when
+    /// there is a tie.
+    #[inline]
+    pub fn greedy_random<R: Rng + ?Sized>(&self, state: usize, rng: &mut R) -> usize {
+        let row = &self.rows[state];
+        let mut pick = 0;
+        let mut ties = 1u32;
+        for a in 1..A {
+            if row[a] > row[pick] {
+                pick = a;
+                ties = 1;
+            } else if row[a] == row[pick] {
+                ties += 1;
+            }
+        }
+        if ties == 1 {
+            return pick;
+        }
+        let best = row[pick];
+        let mut k = rng.random_range(0..ties);
+        for (a, &v) in row.iter().enumerate() {
+            if v == best {
+                if k == 0 {
+                    return a;
+                }
+                k -= 1;
+            }
+        }
+        unreachable!("the k-th tie exists")
+    }
+
+    /// The ε-greedy choice: with probability ε a uniformly random action, else
+    /// [`Self::greedy_random`].
+    #[inline]
+    pub fn epsilon_greedy<R: Rng + ?Sized>(&self, state: usize, epsilon: f64, rng: &mut R) -> usize {
+        if rng.random::<f64>() < epsilon {
+            rng.random_range(0..A)
+        } else {
+            self.greedy_random(state, rng)
+        }
+    }
+
+    /// The Q-learning update Q(s,a) ← Q(s,a) + α·(target − Q(s,a)), where
+    /// target = r + γ·V(s′) (or r at termination).
+    #[inline]
+    pub fn update(&mut self, state: usize, action: usize, target: f64, alpha: f64) {
+        let q = &mut self.rows[state][action];
+        *q += alpha * (target - *q);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_xoshiro::Xoshiro256PlusPlus;
+
+    #[test]
+    fn one_update_worked_by_hand() {
+        // Q = 0 everywhere, α = 0.5, γ = 0.5 (exact in binary); s′ has values (−2, −1, −3, −4).
+        // target = −1 + 0.5·max(−2, −1, −3, −4) = −1.5; Q(s,a) = 0 + 0.5·(−1.5 − 0) = −0.75.
+        let mut q = QTable::<4>::new(2, 0.0);
+        for (a, v) in [-2.0, -1.0, -3.0, -4.0].into_iter().enumerate() {
+            q.update(1, a, v, 1.0);
+        }
+        let target = -1.0 + 0.5 * q.max(1);
+        q.update(0, 2, target, 0.5);
+        assert_eq!(q.get(0, 2), -0.75);
+        // A second identical update halves the remaining gap: −0.75 + 0.5·(−1.5 + 0.75).
+        q.update(0, 2, target, 0.5);
+        assert_eq!(q.get(0, 2), -1.125);
+    }
+
+    #[test]
+    fn ties_are_broken_uniformly_in_training_and_lowest_first_in_evaluation() {
+        let mut q = QTable::<4>::new(1, 0.0);
+        q.update(0, 1, -1.0, 1.0); // actions 0, 2, 3 tie at 0
+        assert_eq!(q.greedy_first(0), 0);
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
+        let mut counts = [0u32; 4];
+        for _ in 0..30_000 {
+            counts[q.greedy_random(0, &mut rng)] += 1;
+        }
+        assert_eq!(counts[1], 0);
+        for &c in &[counts[0], counts[2], counts[3]] {
+            // Each of the three ties gets 10 000 ± 5σ (σ ≈ 82).
+            assert!((9_590..=10_410).contains(&c), "{counts:?}");
+        }
+    }
+
+    #[test]
+    fn epsilon_one_is_uniform_and_zero_is_greedy() {
+        let mut q = QTable::<3>::new(1, 0.0);
+        q.update(0, 2, 1.0, 1.0);
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(2);
+        assert!((0..1000).all(|_| q.epsilon_greedy(0, 0.0, &mut rng) == 2));
+        let picks_of_0 = (0..30_000).filter(|_| q.epsilon_greedy(0, 1.0, &mut rng) == 0).count();
+        assert!((9_590..=10_410).contains(&picks_of_0));
+    }
+}

@@ -1,0 +1,7 @@
+//! Controller design: the LQ regulator that supervises the cart-pole and competes with it.
+
+pub mod lq;
+pub mod recovery;
+
+pub use lq::{LqController, LqDesign, LqError, LqVariant, LqWeights, design};
+pub use recovery::{Recovery, RecoveryTracker, run_recovery};

@@ -1,0 +1,259 @@
+//! The "boxes" discretisation of the cart-pole state (SPEC §3).
+//!
+//! One agent, one table: the balancing boxes (|θ| ≤ 15°) come first, then the swing-up boxes.
+//! Edges are left-closed: the bin index of a value is the number of edges ≤ value, so values past
+//! the outer edges fall in the outer bins. The defaults give 270 + 12 705 = 12 975 states.
+
+use super::cartpole::{CartPoleState, wrap_angle};
+
+/// Half width of the balancing region and of the LQ supervisor's region: 15°.
+pub const UPRIGHT_LIMIT_DEG: f64 = 15.0;
+
+/// Bin edges of one region, in the units a user writes them in (m, m/s, degrees, degrees/s or
+/// rad/s as documented per field).
+#[derive(Debug, Clone, PartialEq)]
+pub struct BalanceEdges {
+    /// Cart position edges (m).
+    pub x: Vec<f64>,
+    /// Cart velocity edges (m/s).
+    pub x_dot: Vec<f64>,
+    /// Pole angle edges (degrees).
+    pub theta_deg: Vec<f64>,
+    /// Pole angular velocity edges (degrees/s).
+    pub theta_dot_deg: Vec<f64>,
+}
+
+/// Bin edges of the swing-up region (|θ| > 15°).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SwingUpEdges {
+    /// Cart position edges (m).
+    pub x: Vec<f64>,
+    /// Cart velocity edges (m/s).
+    pub x_dot: Vec<f64>,
+    /// Number of equal angle bins over the 330° outside the balancing region.
+    pub theta_bins: usize,
+    /// Pole angular velocity edges (rad/s).
+    pub theta_dot: Vec<f64>,
+}
+
+impl Default for BalanceEdges {
+    fn default() -> Self {
+        BalanceEdges {
+            x: vec![-0.8, 0.8],
+            x_dot: vec![-0.5, 0.5],
+            theta_deg: vec![-6.0, -1.0, 0.0, 1.0, 6.0],
+            theta_dot_deg: vec![-50.0, -15.0, 15.0, 50.0],
+        }
+    }
+}
+
+impl Default for SwingUpEdges {
+    fn default() -> Self {
+        SwingUpEdges {
+            x: vec![-1.5, -0.5, 0.5, 1.5],
+            x_dot: vec![-3.0, -1.5, -0.5, 0.5, 1.5, 3.0],
+            theta_bins: 33,
+            theta_dot: vec![-6.0, -4.0, -2.5, -1.5, -0.5, 0.5, 1.5, 2.5, 4.0, 6.0],
+        }
+    }
+}
+
+/// The discretiser: maps a continuous state to one of [`Boxes::n_states`] indices.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Boxes {
+    // Edges converted to SI (radians) once, so `index` does no unit conversion per step.
+    balance: [Vec<f64>; 4],
+    swingup: [Vec<f64>; 3],
+    swingup_theta_bins: usize,
+    upright_limit: f64,
+    n_balance: usize,
+    n_states: usize,
+}
+
+/// Why a set of edges was refused.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{field}: {message}")]
+pub struct EdgeError {
+    /// The offending field, e.g. `balance.theta_deg`.
+    pub field: String,
+    /// What is wrong with it.
+    pub message: String,
+}
+
+fn check_edges(field: &str, edges: &[f64]) -> Result<(), EdgeError> {
+    if edges.iter().any(|e| !e.is_finite()) {
+        return Err(EdgeError {
+            field: field.into(),
+            message: "edges must be finite numbers".into(),
+        });
+    }
+    if edges.windows(2).any(|w| w[0] >= w[1]) {
+        return Err(EdgeError {
+            field: field.into(),
+            message: "edges must be strictly increasing".into(),
+        });
+    }
+    Ok(())
+}
+
+/// Number of edges ≤ value: the left-closed bin index.
+#[inline]
+fn bin(edges: &[f64], value: f64) -> usize {
+    edges.iter().map(|&e| usize::from(e <= value)).sum()
+}
+
+impl Boxes {
+    /// Builds the discretiser, checking that every edge list is strictly increasing.
+    pub fn new(balance: &BalanceEdges, swingup: &SwingUpEdges) -> Result<Self, EdgeError> {
+        check_edges("balance.x", &balance.x)?;
+        check_edges("balance.x_dot", &balance.x_dot)?;
+        check_edges("balance.theta_deg", &balance.theta_deg)?;
+        check_edges("balance.theta_dot_deg", &balance.theta_dot_deg)?;
+        check_edges("swingup.x", &swingup.x)?;
+        check_edges("swingup.x_dot", &swingup.x_dot)?;
+        check_edges("swingup.theta_dot", &swingup.theta_dot)?;
+        if swingup.theta_bins == 0 {
+            return Err(EdgeError {
+                field: "swingup.theta_bins".into(),
+                message: "needs at least one bin".into(),
+            });
+        }
+        let deg = |v: &[f64]| v.iter().map(|d| d.to_radians()).collect::<Vec<_>>();
+        let balance = [
+            balance.x.clone(),
+            balance.x_dot.clone(),
+            deg(&balance.theta_deg),
+            deg(&balance.theta_dot_deg),
+        ];
+        let swingup_edges = [
+            swingup.x.clone(),
+            swingup.x_dot.clone(),
+            swingup.theta_dot.clone(),
+        ];
+        let n_balance = balance.iter().map(|e| e.len() + 1).product();
+        let n_swingup = (swingup.x.len() + 1)
+            * (swingup.x_dot.len() + 1)
+            * swingup.theta_bins
+            * (swingup.theta_dot.len() + 1);
+        Ok(Boxes {
+            balance,
+            swingup: swingup_edges,
+            swingup_theta_bins: swingup.theta_bins,
+            upright_limit: UPRIGHT_LIMIT_DEG.to_radians(),
+            n_balance,
+            n_states: n_balance + n_swingup,
+        })
+    }
+
+    /// The paper's boxes: 270 balancing + 12 705 swing-up states.
+    pub fn paper() -> Self {
+        Boxes::new(&BalanceEdges::default(), &SwingUpEdges::default())
+            .expect("the default edges are valid")
+    }
+
+    /// Total number of discrete states.
+    pub fn n_states(&self) -> usize {
+        self.n_states
+    }
+
+    /// Number of balancing states (they come first).
+    pub fn n_balance_states(&self) -> usize {
+        self.n_balance
+    }
+
+    /// Whether `state` is in the upright region U (|θ| ≤ 15° after wrapping).
+    #[inline]
+    pub fn is_upright(&self, state: &CartPoleState) -> bool {
+        wrap_angle(state.theta).abs() <= self.upright_limit
+    }
+
+    /// The discrete state of `state`.
+    #[inline]
+    pub fn index(&self, state: &CartPoleState) -> usize {
+        let theta = wrap_angle(state.theta);
+        if theta.abs() <= self.upright_limit {
+            let [x, xd, th, thd] = &self.balance;
+            let ix = bin(x, state.x);
+            let ixd = bin(xd, state.x_dot);
+            let ith = bin(th, theta);
+            let ithd = bin(thd, state.theta_dot);
+            ((ix * (xd.len() + 1) + ixd) * (th.len() + 1) + ith) * (thd.len() + 1) + ithd
+        } else {
+            let [x, xd, thd] = &self.swingup;
+            // ψ = θ mod 360° lies in (15°, 345°); the bins split that 330° span evenly.
+            let mut psi = theta.to_degrees();
+            if psi < 0.0 {
+                psi += 360.0;
+            }
+            let span = 360.0 - 2.0 * UPRIGHT_LIMIT_DEG;
+            let width = span / self.swingup_theta_bins as f64;
+            let ith = (((psi - UPRIGHT_LIMIT_DEG) / width).floor().max(0.0) as usize)
+                .min(self.swingup_theta_bins - 1);
+            let ix = bin(x, state.x);
+            let ixd = bin(xd, state.x_dot);
+            let ithd = bin(thd, state.theta_dot);
+            self.n_balance
+                + ((ix * (xd.len() + 1) + ixd) * self.swingup_theta_bins + ith) * (thd.len() + 1)
+                + ithd
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn paper_boxes_count_12975_states() {
+        let b = Boxes::paper();
+        assert_eq!(b.n_balance_states(), 270);
+        assert_eq!(b.n_states(), 270 + 12_705);
+    }
+
+    #[test]
+    fn edges_are_left_closed() {
+        assert_eq!(bin(&[-0.8, 0.8], -0.8), 1);
+        assert_eq!(bin(&[-0.8, 0.8], -0.800_000_1), 0);
+        assert_eq!(bin(&[-0.8, 0.8], 0.8), 2);
+        assert_eq!(bin(&[-0.8, 0.8], 100.0), 2);
+    }
+
+    #[test]
+    fn hanging_is_the_centre_theta_bin() {
+        let b = Boxes::paper();
+        let hanging = CartPoleState::hanging();
+        // x bin 2 (of 5), ẋ bin 3 (of 7), θ bin 16 (of 33), θ̇ bin 5 (of 11).
+        let expected = 270 + ((2 * 7 + 3) * 33 + 16) * 11 + 5;
+        assert_eq!(b.index(&hanging), expected);
+        // The same state one full turn later maps to the same box.
+        let turned = CartPoleState::new(0.0, 0.0, std::f64::consts::PI + std::f64::consts::TAU, 0.0);
+        assert_eq!(b.index(&turned), expected);
+    }
+
+    #[test]
+    fn upright_rest_is_a_balancing_box() {
+        let b = Boxes::paper();
+        let i = b.index(&CartPoleState::default());
+        // x bin 1, ẋ bin 1, θ bin 3 (0 ≤ 0 < 1°), θ̇ bin 2.
+        assert_eq!(i, ((3 + 1) * 6 + 3) * 5 + 2);
+        assert!(i < 270);
+    }
+
+    #[test]
+    fn every_index_is_in_range() {
+        let b = Boxes::paper();
+        for k in 0..10_000 {
+            let t = f64::from(k);
+            let s = CartPoleState::new((t * 0.37).sin() * 3.0, (t * 0.11).cos() * 5.0, t * 0.013 - 60.0, (t * 0.07).sin() * 9.0);
+            assert!(b.index(&s) < b.n_states());
+        }
+    }
+
+    #[test]
+    fn unsorted_edges_are_refused() {
+        let mut e = BalanceEdges::default();
+        e.x = vec![0.8, -0.8];
+        let err = Boxes::new(&e, &SwingUpEdges::default()).unwrap_err();
+        assert_eq!(err.field, "balance.x");
+    }
+}

@@ -1,0 +1,44 @@
+//! # srl — how much does a supervisor speed up Q-learning?
+//!
+//! A harness for the method of "Reinforcement Learning through Supervision for Autonomous
+//! Agents": tabular Q-learning receives advice from a supervisor (waypoints in a grid world, an
+//! LQ controller on a cart-pole), and seeded sweeps measure how much faster it converges, with
+//! intervals that respect censoring.
+//!
+//! The main types:
+//! * [`env::gridworld::GridWorld`] and [`env::cartpole::CartPoleParams`]: the two worlds;
+//! * [`agent::QTable`]: the flat Q-table with ε-greedy choice;
+//! * [`supervisor::WaypointSet`] and [`control::LqController`]: the supervisors;
+//! * [`train::GridTraining`] and [`train::CartPoleTraining`]: one training run;
+//! * [`seed::RunSeeds`]: the reproducibility contract.
+//!
+//! ```
+//! use srl::env::gridworld::{GridMap, GridWorld};
+//! use srl::supervisor::WaypointSet;
+//! use srl::train::GridTraining;
+//! use srl::agent::AgentParams;
+//! use srl::seed::{RunSeeds, stable_key};
+//!
+//! let map = GridMap::paper();
+//! let advice = WaypointSet::paper().advice_table(&map).expect("the paper waypoints fit");
+//! let world = GridWorld::new(map);
+//! let training = GridTraining {
+//!     world: &world,
+//!     advice: &advice,
+//!     agent: AgentParams::GRIDWORLD,
+//!     supervisor_fraction: 1.0,
+//!     episodes: 150,
+//!     max_steps: 10_000,
+//!     eval_max_steps: 200,
+//! };
+//! let outcome = training.run(&RunSeeds::derive(1, 0, stable_key("example")), |_| {});
+//! assert!(outcome.e_find.is_some());
+//! ```
+#![warn(missing_docs)]
+
+pub mod agent;
+pub mod control;
+pub mod env;
+pub mod seed;
+pub mod supervisor;
+pub mod train;
