@@ -15,7 +15,7 @@
 //! ```
 //! use srl::env::gridworld::{GridMap, GridWorld};
 //! use srl::supervisor::WaypointSet;
-//! use srl::train::GridTraining;
+//! use srl::train::{Bootstrap, GridTraining};
 //! use srl::agent::AgentParams;
 //! use srl::seed::{RunSeeds, stable_key};
 //!
@@ -30,6 +30,7 @@
 //!     episodes: 150,
 //!     max_steps: 10_000,
 //!     eval_max_steps: 200,
+//!     bootstrap: Bootstrap::AdviceConsistent,
 //! };
 //! let outcome = training.run(&RunSeeds::derive(1, 0, stable_key("example")), |_| {});
 //! assert!(outcome.e_find.is_some());
@@ -42,3 +43,9 @@ pub mod env;
 pub mod seed;
 pub mod supervisor;
 pub mod train;
+pub mod error;
+pub mod spec;
+pub mod cli;
+pub mod sweep;
+pub mod stats;
+pub mod report;

@@ -36,6 +36,17 @@ impl ConvergenceTracker {
 // Grid world
 // ---------------------------------------------------------------------------------------------
 
+/// How the value of an advised next state is bootstrapped in override mode.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Bootstrap {
+    /// V(s′) = f·Q(s′, advice) + (1 − f)·max Q(s′) at advised s′ (SPEC §2, the default).
+    #[default]
+    AdviceConsistent,
+    /// V(s′) = max Q(s′) everywhere: the naive rule, kept to demonstrate the waypoint trap
+    /// (untried actions at a waypoint keep Q = 0 and lure the agent into circling).
+    PlainMax,
+}
+
 /// Everything that defines a grid-world training run except its seeds.
 #[derive(Debug, Clone)]
 pub struct GridTraining<'a> {
@@ -53,6 +64,8 @@ pub struct GridTraining<'a> {
     pub max_steps: u32,
     /// Step limit of the greedy evaluation after each episode (default 200).
     pub eval_max_steps: u32,
+    /// Bootstrap rule at advised next states.
+    pub bootstrap: Bootstrap,
 }
 
 /// What one grid-world training episode did.
@@ -119,8 +132,10 @@ impl GridTraining<'_> {
                 } else {
                     // Advice-consistent bootstrap: V(s′) = f·Q(s′, advice) + (1 − f)·max Q(s′).
                     let value = match self.advised(next) {
-                        Some(advice) => f * q.get(next, advice) + (1.0 - f) * q.max(next),
-                        None => q.max(next),
+                        Some(advice) if self.bootstrap == Bootstrap::AdviceConsistent => {
+                            f * q.get(next, advice) + (1.0 - f) * q.max(next)
+                        }
+                        _ => q.max(next),
                     };
                     reward + gamma * value
                 };
