@@ -1,1 +1,136 @@
-fn main(){}
+//! The inner loop: one ε-greedy step plus its Q update, per world, as time per step.
+//!
+//! Each measurement trains real agents (fresh Q-tables, the default hyperparameters) and divides
+//! the elapsed time by the number of environment steps taken, so the figure is the cost of a
+//! training step over a realistic mix of early (exploring) and late (converged) episodes.
+
+use std::hint::black_box;
+use std::time::{Duration, Instant};
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use srl::agent::AgentParams;
+use srl::control::lq::{LqController, LqWeights, design};
+use srl::env::boxes::Boxes;
+use srl::env::cartpole::{CartPoleParams, CartPoleState};
+use srl::env::gridworld::{GridMap, GridWorld};
+use srl::seed::{RunSeeds, stable_key};
+use srl::supervisor::WaypointSet;
+use srl::train::{Bootstrap, CartPoleTask, CartPoleTraining, GridTraining};
+
+/// Runs `episode` on fresh learners (a new one every `episodes_per_learner`) until `iters`
+/// steps were taken; returns the time scaled to exactly `iters` steps.
+fn time_per_step<L>(
+    iters: u64,
+    episodes_per_learner: u32,
+    mut new_learner: impl FnMut(u64) -> L,
+    mut episode: impl FnMut(&mut L) -> u32,
+) -> Duration {
+    let mut steps = 0u64;
+    let mut replicate = 0u64;
+    let start = Instant::now();
+    'outer: loop {
+        let mut learner = new_learner(replicate);
+        replicate += 1;
+        for _ in 0..episodes_per_learner {
+            steps += u64::from(episode(&mut learner));
+            if steps >= iters {
+                break 'outer;
+            }
+        }
+    }
+    let elapsed = start.elapsed();
+    Duration::from_secs_f64(elapsed.as_secs_f64() * iters as f64 / steps as f64)
+}
+
+fn gridworld(c: &mut Criterion) {
+    let map = GridMap::paper();
+    let advice = WaypointSet::paper().advice_table(&map).expect("paper waypoints fit");
+    let world = GridWorld::new(map);
+    let mut group = c.benchmark_group("gridworld_step");
+    group.throughput(Throughput::Elements(1));
+    for (name, fraction, table) in [("unsupervised", 0.0, &[][..]), ("waypoints_f1", 1.0, &advice[..])] {
+        let training = GridTraining {
+            world: &world,
+            advice: table,
+            agent: AgentParams::GRIDWORLD,
+            supervisor_fraction: fraction,
+            episodes: 150,
+            max_steps: 10_000,
+            eval_max_steps: 200,
+            bootstrap: Bootstrap::AdviceConsistent,
+        };
+        let key = stable_key(name);
+        group.bench_function(name, |b| {
+            b.iter_custom(|iters| {
+                time_per_step(
+                    iters,
+                    150,
+                    |r| training.learner(&RunSeeds::derive(7, r, key)),
+                    |l| black_box(l.episode()).0,
+                )
+            })
+        });
+    }
+    group.finish();
+}
+
+fn cartpole(c: &mut Criterion) {
+    let params = CartPoleParams::default();
+    let boxes = Boxes::paper();
+    let lq = LqController::new(
+        &design(&params, &LqWeights::default()).expect("default design"),
+        params.force_magnitude,
+    );
+    let mut group = c.benchmark_group("cartpole_step");
+    group.throughput(Throughput::Elements(1));
+    for (name, supervisor) in [("swingup_unsupervised", None), ("swingup_lq_f1", Some(lq))] {
+        let training = CartPoleTraining {
+            params,
+            boxes: &boxes,
+            task: CartPoleTask::SwingUp,
+            agent: AgentParams::CARTPOLE,
+            supervisor,
+            supervisor_fraction: 1.0,
+            episodes: 2_000,
+            max_steps: 1_000,
+            eval_every: 100,
+        };
+        let key = stable_key(name);
+        group.bench_function(name, |b| {
+            b.iter_custom(|iters| {
+                time_per_step(
+                    iters,
+                    2_000,
+                    |r| training.learner(&RunSeeds::derive(7, r, key)),
+                    |l| black_box(l.episode()).steps,
+                )
+            })
+        });
+    }
+    group.finish();
+
+    // The physics and discretisation alone, for comparison with the full step.
+    let mut group = c.benchmark_group("cartpole_physics");
+    group.throughput(Throughput::Elements(1));
+    group.bench_function("step_and_boxes", |b| {
+        let mut state = CartPoleState::hanging();
+        let mut k = 0usize;
+        b.iter(|| {
+            k += 1;
+            let force = [10.0, 0.0, -10.0][k % 3];
+            state = params.step(&state, force);
+            if params.off_track(&state) {
+                state = CartPoleState::hanging();
+            }
+            black_box(boxes.index(&state))
+        })
+    });
+    group.finish();
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().measurement_time(Duration::from_secs(4)).warm_up_time(Duration::from_secs(1));
+    targets = gridworld, cartpole
+}
+criterion_main!(benches);

@@ -131,11 +131,21 @@ pub fn main_with_args(args: Vec<String>) -> i32 {
     };
     match run(cli) {
         Ok(()) => 0,
+        // A closed pipe (`srl-sweep validate s.toml | head`) is not a failure.
+        Err(Error::Io { source, .. }) if source.kind() == std::io::ErrorKind::BrokenPipe => 0,
         Err(e) => {
             eprintln!("error: {e}");
             e.exit_code()
         }
     }
+}
+
+/// Writes `bytes` to standard output.
+pub fn write_stdout(bytes: &[u8]) -> Result<()> {
+    let mut out = std::io::stdout().lock();
+    out.write_all(bytes)
+        .and_then(|()| out.flush())
+        .map_err(|e| Error::io("writing to standard output", e))
 }
 
 /// `srl-sweep SPEC.toml ...` means `srl-sweep run SPEC.toml ...`.
@@ -181,7 +191,6 @@ fn lq(spec: Option<&Path>, json: bool) -> Result<()> {
     let rows = |m: &nalgebra::Matrix4<f64>| -> Vec<Vec<f64>> {
         (0..4).map(|i| (0..4).map(|j| m[(i, j)]).collect()).collect()
     };
-    let mut out = std::io::stdout().lock();
     if json {
         let value = serde_json::json!({
             "A": rows(&d.a),
@@ -197,12 +206,11 @@ fn lq(spec: Option<&Path>, json: bool) -> Result<()> {
             "dt": spec.cartpole.params.dt,
             "riccati_iterations": d.iterations,
         });
-        writeln!(out, "{}", serde_json::to_string_pretty(&value).expect("serialisable"))
-            .map_err(|e| Error::io("writing to stdout", e))?;
-        return Ok(());
+        let mut text = serde_json::to_string_pretty(&value).expect("serialisable");
+        text.push('\n');
+        return write_stdout(text.as_bytes());
     }
-    let text = format_design(&d, &spec.cartpole.params);
-    write!(out, "{text}").map_err(|e| Error::io("writing to stdout", e))
+    write_stdout(format_design(&d, &spec.cartpole.params).as_bytes())
 }
 
 fn format_design(d: &LqDesign, p: &CartPoleParams) -> String {
@@ -367,15 +375,15 @@ fn rollout(args: &RolloutArgs) -> Result<()> {
     match &args.out {
         Some(path) => {
             crate::report::write_atomic(path, csv.as_bytes())?;
-            println!("wrote {} ({} steps)", path.display(), args.steps);
+            let mut text = format!("wrote {} ({} steps)\n", path.display(), args.steps);
             if let Some(s) = summary {
-                println!("{s}");
+                text.push_str(&s);
+                text.push('\n');
             }
+            write_stdout(text.as_bytes())?;
         }
         None => {
-            std::io::stdout()
-                .write_all(csv.as_bytes())
-                .map_err(|e| Error::io("writing to stdout", e))?;
+            write_stdout(csv.as_bytes())?;
             if let Some(s) = summary {
                 eprintln!("{s}");
             }

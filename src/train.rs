@@ -5,12 +5,12 @@
 //! training episode (for learning curves or printing) and returns its per-run metrics. Nothing
 //! here allocates per step or does I/O.
 
-use crate::agent::{AgentParams, QTable};
+use crate::agent::{AgentParams, Chance, QTable};
 use crate::control::{LqController, Recovery, run_recovery};
 use crate::env::boxes::Boxes;
 use crate::env::cartpole::{CartPoleParams, CartPoleState, forces};
 use crate::env::gridworld::{GridWorld, N_ACTIONS};
-use crate::seed::{RunSeeds, Stream};
+use crate::seed::{RunSeeds, SrlRng, Stream};
 use crate::supervisor::{NO_ADVICE, follows_advice};
 use rand::RngExt;
 
@@ -92,7 +92,7 @@ pub struct GridOutcome {
     pub total_steps: u64,
 }
 
-impl GridTraining<'_> {
+impl<'a> GridTraining<'a> {
     fn advised(&self, state: usize) -> Option<usize> {
         match self.advice.get(state) {
             Some(&a) if a != NO_ADVICE && self.supervisor_fraction > 0.0 => Some(a as usize),
@@ -100,56 +100,26 @@ impl GridTraining<'_> {
         }
     }
 
+    /// A learner for this training: a fresh Q-table and the run's generators.
+    pub fn learner(&self, seeds: &RunSeeds) -> GridLearner<'_, 'a> {
+        GridLearner {
+            training: self,
+            q: QTable::new(self.world.n_states(), self.agent.q_init),
+            explore: seeds.rng(Stream::Exploration),
+            supervise: seeds.rng(Stream::Supervisor),
+        }
+    }
+
     /// Runs the training with `seeds`, calling `on_episode` after every episode.
     pub fn run(&self, seeds: &RunSeeds, mut on_episode: impl FnMut(&GridEpisode)) -> GridOutcome {
-        let mut explore = seeds.rng(Stream::Exploration);
-        let mut supervise = seeds.rng(Stream::Supervisor);
-        let AgentParams {
-            alpha,
-            gamma,
-            epsilon,
-            q_init,
-        } = self.agent;
-        let f = self.supervisor_fraction;
-        let world = self.world;
-        let mut q = QTable::<N_ACTIONS>::new(world.n_states(), q_init);
+        let mut learner = self.learner(seeds);
         let mut convergence = ConvergenceTracker::default();
         let mut total_steps = 0u64;
-
         for episode in 1..=self.episodes {
-            let mut state = world.start();
-            let mut steps = 0u32;
-            let mut episode_return = 0.0;
-            loop {
-                // Override advice: at a waypoint the advised action with probability f.
-                let action = match self.advised(state) {
-                    Some(advice) if follows_advice(f, &mut supervise) => advice,
-                    _ => q.epsilon_greedy(state, epsilon, &mut explore),
-                };
-                let (next, reward, terminal) = world.step(state, action);
-                let target = if terminal {
-                    reward
-                } else {
-                    // Advice-consistent bootstrap: V(s′) = f·Q(s′, advice) + (1 − f)·max Q(s′).
-                    let value = match self.advised(next) {
-                        Some(advice) if self.bootstrap == Bootstrap::AdviceConsistent => {
-                            f * q.get(next, advice) + (1.0 - f) * q.max(next)
-                        }
-                        _ => q.max(next),
-                    };
-                    reward + gamma * value
-                };
-                q.update(state, action, target, alpha);
-                steps += 1;
-                episode_return += reward;
-                state = next;
-                if terminal || steps >= self.max_steps {
-                    break;
-                }
-            }
+            let (steps, episode_return) = learner.episode();
             total_steps += u64::from(steps);
-            let eval_length = self.evaluate(&q);
-            convergence.record(episode, eval_length == Some(world.optimal_length()));
+            let eval_length = self.evaluate(&learner.q);
+            convergence.record(episode, eval_length == Some(self.world.optimal_length()));
             on_episode(&GridEpisode {
                 episode,
                 steps,
@@ -177,6 +147,68 @@ impl GridTraining<'_> {
             state = next;
         }
         None
+    }
+}
+
+/// A grid-world agent in training: its Q-table and generators. [`GridTraining::run`] drives it
+/// episode by episode; benchmarks drive it directly.
+#[derive(Debug, Clone)]
+pub struct GridLearner<'t, 'a> {
+    training: &'t GridTraining<'a>,
+    q: QTable<N_ACTIONS>,
+    explore: SrlRng,
+    supervise: SrlRng,
+}
+
+impl GridLearner<'_, '_> {
+    /// The Q-table learned so far.
+    pub fn q(&self) -> &QTable<N_ACTIONS> {
+        &self.q
+    }
+
+    /// One training episode from S; returns (steps, return).
+    pub fn episode(&mut self) -> (u32, f64) {
+        let t = self.training;
+        let AgentParams {
+            alpha,
+            gamma,
+            epsilon,
+            ..
+        } = t.agent;
+        let f = t.supervisor_fraction;
+        let (explore, coin) = (Chance::new(epsilon), Chance::new(f));
+        let world = t.world;
+        let q = &mut self.q;
+        let mut state = world.start();
+        let mut steps = 0u32;
+        let mut episode_return = 0.0;
+        loop {
+            // Override advice: at a waypoint the advised action with probability f.
+            let action = match t.advised(state) {
+                Some(advice) if follows_advice(f, coin, &mut self.supervise) => advice,
+                _ => q.epsilon_greedy(state, explore, &mut self.explore),
+            };
+            let (next, reward, terminal) = world.step(state, action);
+            let target = if terminal {
+                reward
+            } else {
+                // Advice-consistent bootstrap: V(s′) = f·Q(s′, advice) + (1 − f)·max Q(s′).
+                let value = match t.advised(next) {
+                    Some(advice) if t.bootstrap == Bootstrap::AdviceConsistent => {
+                        f * q.get(next, advice) + (1.0 - f) * q.max(next)
+                    }
+                    _ => q.max(next),
+                };
+                reward + gamma * value
+            };
+            q.update(state, action, target, alpha);
+            steps += 1;
+            episode_return += reward;
+            state = next;
+            if terminal || steps >= t.max_steps {
+                return (steps, episode_return);
+            }
+        }
     }
 }
 
@@ -278,7 +310,7 @@ pub struct CartPoleOutcome {
     pub final_evaluation: CartPoleEpisodeStats,
 }
 
-impl CartPoleTraining<'_> {
+impl<'a> CartPoleTraining<'a> {
     fn start_state(&self, rng: &mut impl rand::Rng) -> CartPoleState {
         match self.task {
             CartPoleTask::SwingUp => CartPoleState::hanging(),
@@ -310,74 +342,33 @@ impl CartPoleTraining<'_> {
         }
     }
 
+    /// A learner for this training: a fresh Q-table and the run's generators.
+    pub fn learner(&self, seeds: &RunSeeds) -> CartPoleLearner<'_, 'a> {
+        CartPoleLearner {
+            training: self,
+            q: QTable::new(self.boxes.n_states(), self.agent.q_init),
+            environment: seeds.rng(Stream::Environment),
+            explore: seeds.rng(Stream::Exploration),
+            supervise: seeds.rng(Stream::Supervisor),
+        }
+    }
+
     /// Trains and returns the metrics and the learned Q-table.
     pub fn run_with_table(
         &self,
         seeds: &RunSeeds,
         mut on_episode: impl FnMut(&CartPoleEpisode),
     ) -> (CartPoleOutcome, QTable<3>) {
-        let mut environment = seeds.rng(Stream::Environment);
-        let mut explore = seeds.rng(Stream::Exploration);
-        let mut supervise = seeds.rng(Stream::Supervisor);
+        let mut learner = self.learner(seeds);
         let mut evaluation_rng = seeds.rng(Stream::Evaluation);
-        let AgentParams {
-            alpha,
-            gamma,
-            epsilon,
-            q_init,
-        } = self.agent;
-        let force = forces(self.params.force_magnitude);
-        let mut q = QTable::<3>::new(self.boxes.n_states(), q_init);
         let mut convergence = ConvergenceTracker::default();
         let mut total_steps = 0u64;
         let mut final_evaluation = None;
-
         for episode in 1..=self.episodes {
-            let mut state = self.start_state(&mut environment);
-            let mut s = self.boxes.index(&state);
-            let mut stats = CartPoleEpisodeStats::default();
-            let mut run = 0u32;
-            while stats.steps < self.max_steps {
-                // Explore-mode advice: on an exploration step near upright, the LQ's nearest
-                // action with probability f, else a uniformly random action.
-                let action = if explore.random::<f64>() < epsilon {
-                    match &self.supervisor {
-                        Some(lq)
-                            if self.boxes.is_upright(&state)
-                                && follows_advice(self.supervisor_fraction, &mut supervise) =>
-                        {
-                            lq.nearest_action(lq.command(&state))
-                        }
-                        _ => explore.random_range(0..3),
-                    }
-                } else {
-                    q.greedy_random(s, &mut explore)
-                };
-                let next = self.params.step(&state, force[action]);
-                let upright = self.boxes.is_upright(&next);
-                let (reward, terminal) = self.outcome(&next, upright);
-                let s_next = self.boxes.index(&next);
-                let target = if terminal {
-                    reward
-                } else {
-                    reward + gamma * q.max(s_next)
-                };
-                q.update(s, action, target, alpha);
-                stats.steps += 1;
-                stats.episode_return += reward;
-                run = if upright { run + 1 } else { 0 };
-                stats.steps_upright += u32::from(upright);
-                stats.longest_upright = stats.longest_upright.max(run);
-                state = next;
-                s = s_next;
-                if terminal {
-                    stats.failed = true;
-                    break;
-                }
-            }
+            let stats = learner.episode();
             total_steps += u64::from(stats.steps);
             let evaluation = (self.eval_every > 0 && episode % self.eval_every == 0).then(|| {
-                let eval = self.evaluate(&q, &mut evaluation_rng);
+                let eval = self.evaluate(&learner.q, &mut evaluation_rng);
                 convergence.record(episode, self.success(&eval));
                 eval
             });
@@ -390,6 +381,7 @@ impl CartPoleTraining<'_> {
                 evaluation,
             });
         }
+        let q = learner.q;
         let final_evaluation =
             final_evaluation.unwrap_or_else(|| self.evaluate(&q, &mut evaluation_rng));
         let recovery = self.recovery(&q, |_, _, _| {});
@@ -446,5 +438,81 @@ impl CartPoleTraining<'_> {
             |s| force[q.greedy_first(self.boxes.index(s))],
             on_step,
         )
+    }
+}
+
+/// A cart-pole agent in training: its Q-table and generators.
+#[derive(Debug, Clone)]
+pub struct CartPoleLearner<'t, 'a> {
+    training: &'t CartPoleTraining<'a>,
+    q: QTable<3>,
+    environment: SrlRng,
+    explore: SrlRng,
+    supervise: SrlRng,
+}
+
+impl CartPoleLearner<'_, '_> {
+    /// The Q-table learned so far.
+    pub fn q(&self) -> &QTable<3> {
+        &self.q
+    }
+
+    /// One training episode from the task's start state.
+    pub fn episode(&mut self) -> CartPoleEpisodeStats {
+        let t = self.training;
+        let AgentParams {
+            alpha,
+            gamma,
+            epsilon,
+            ..
+        } = t.agent;
+        let force = forces(t.params.force_magnitude);
+        let (explore, coin) = (Chance::new(epsilon), Chance::new(t.supervisor_fraction));
+        let n_balance = t.boxes.n_balance_states();
+        let q = &mut self.q;
+        let mut state = t.start_state(&mut self.environment);
+        let mut s = t.boxes.index(&state);
+        let mut stats = CartPoleEpisodeStats::default();
+        let mut run = 0u32;
+        while stats.steps < t.max_steps {
+            // Explore-mode advice: on an exploration step near upright, the LQ's nearest action
+            // with probability f, else a uniformly random action.
+            let action = if explore.sample(&mut self.explore) {
+                match &t.supervisor {
+                    Some(lq)
+                        if s < n_balance
+                            && follows_advice(t.supervisor_fraction, coin, &mut self.supervise) =>
+                    {
+                        lq.nearest_action(lq.command(&state))
+                    }
+                    _ => self.explore.random_range(0..3),
+                }
+            } else {
+                q.greedy_random(s, &mut self.explore)
+            };
+            let next = t.params.step(&state, force[action]);
+            // The balancing boxes are exactly the upright region U and come first.
+            let s_next = t.boxes.index(&next);
+            let upright = s_next < n_balance;
+            let (reward, terminal) = t.outcome(&next, upright);
+            let target = if terminal {
+                reward
+            } else {
+                reward + gamma * q.max(s_next)
+            };
+            q.update(s, action, target, alpha);
+            stats.steps += 1;
+            stats.episode_return += reward;
+            run = if upright { run + 1 } else { 0 };
+            stats.steps_upright += u32::from(upright);
+            stats.longest_upright = stats.longest_upright.max(run);
+            state = next;
+            s = s_next;
+            if terminal {
+                stats.failed = true;
+                break;
+            }
+        }
+        stats
     }
 }

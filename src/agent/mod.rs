@@ -32,6 +32,32 @@ impl AgentParams {
     };
 }
 
+/// A probability test that gives, bit for bit, the same answer as `rng.random::<f64>() < p`
+/// from the same single `next_u64` draw, without the integer-to-float conversion.
+///
+/// rand's `f64` sample is `(next_u64 >> 11) · 2⁻⁵³`; for an integer x, x·2⁻⁵³ < p exactly when
+/// x < ⌈p·2⁵³⌉ (scaling by a power of two is exact).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Chance {
+    threshold: u64,
+}
+
+impl Chance {
+    /// The test for probability `p` ∈ [0, 1].
+    pub fn new(p: f64) -> Self {
+        const TWO_53: f64 = 9_007_199_254_740_992.0;
+        Chance {
+            threshold: (p.clamp(0.0, 1.0) * TWO_53).ceil() as u64,
+        }
+    }
+
+    /// One draw: true with probability p.
+    #[inline]
+    pub fn sample<R: Rng + ?Sized>(self, rng: &mut R) -> bool {
+        (rng.next_u64() >> 11) < self.threshold
+    }
+}
+
 /// A Q-table with `A` actions per state, stored as one contiguous row per state.
 #[derive(Debug, Clone, PartialEq)]
 pub struct QTable<const A: usize> {
@@ -88,7 +114,7 @@ impl<const A: usize> QTable<A> {
     }
 
     /// The greedy action, ties broken uniformly at random (training). Draws from `rng` only when
-    /// there is a tie.
+    /// there is a tie; the k-th tied action in index order is taken for a uniform k.
     #[inline]
     pub fn greedy_random<R: Rng + ?Sized>(&self, state: usize, rng: &mut R) -> usize {
         let row = &self.rows[state];
@@ -118,11 +144,11 @@ impl<const A: usize> QTable<A> {
         unreachable!("the k-th tie exists")
     }
 
-    /// The ε-greedy choice: with probability ε a uniformly random action, else
+    /// The ε-greedy choice: with probability ε (`explore`) a uniformly random action, else
     /// [`Self::greedy_random`].
     #[inline]
-    pub fn epsilon_greedy<R: Rng + ?Sized>(&self, state: usize, epsilon: f64, rng: &mut R) -> usize {
-        if rng.random::<f64>() < epsilon {
+    pub fn epsilon_greedy<R: Rng + ?Sized>(&self, state: usize, explore: Chance, rng: &mut R) -> usize {
+        if explore.sample(rng) {
             rng.random_range(0..A)
         } else {
             self.greedy_random(state, rng)
@@ -178,12 +204,24 @@ mod tests {
     }
 
     #[test]
+    fn chance_matches_the_float_comparison_draw_for_draw() {
+        for p in [0.0, 1e-9, 0.05, 0.1, 1.0 / 3.0, 0.5, 0.999_999, 1.0] {
+            let mut a = Xoshiro256PlusPlus::seed_from_u64(9);
+            let mut b = a.clone();
+            let chance = Chance::new(p);
+            for _ in 0..20_000 {
+                assert_eq!(chance.sample(&mut a), b.random::<f64>() < p, "p = {p}");
+            }
+        }
+    }
+
+    #[test]
     fn epsilon_one_is_uniform_and_zero_is_greedy() {
         let mut q = QTable::<3>::new(1, 0.0);
         q.update(0, 2, 1.0, 1.0);
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(2);
-        assert!((0..1000).all(|_| q.epsilon_greedy(0, 0.0, &mut rng) == 2));
-        let picks_of_0 = (0..30_000).filter(|_| q.epsilon_greedy(0, 1.0, &mut rng) == 0).count();
+        assert!((0..1000).all(|_| q.epsilon_greedy(0, Chance::new(0.0), &mut rng) == 2));
+        let picks_of_0 = (0..30_000).filter(|_| q.epsilon_greedy(0, Chance::new(1.0), &mut rng) == 0).count();
         assert!((9_590..=10_410).contains(&picks_of_0));
     }
 }

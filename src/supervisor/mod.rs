@@ -10,7 +10,9 @@
 
 use std::fmt;
 
-use rand::{Rng, RngExt};
+use rand::Rng;
+
+use crate::agent::Chance;
 
 use crate::env::gridworld::{Action, GridMap};
 
@@ -134,13 +136,13 @@ impl WaypointSet {
 /// f = 1 and f = 0 decide without a draw, so the supervisor stream is only consumed when the
 /// fraction is strictly between.
 #[inline]
-pub fn follows_advice<R: Rng + ?Sized>(fraction: f64, rng: &mut R) -> bool {
+pub fn follows_advice<R: Rng + ?Sized>(fraction: f64, coin: Chance, rng: &mut R) -> bool {
     if fraction >= 1.0 {
         true
     } else if fraction <= 0.0 {
         false
     } else {
-        rng.random::<f64>() < fraction
+        coin.sample(rng)
     }
 }
 

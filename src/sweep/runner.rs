@@ -112,7 +112,10 @@ pub fn validate(path: &Path) -> Result<()> {
     let spec = load_sweep_spec(path)?;
     let experiment = Experiment::new(spec)?;
     let spec = experiment.spec();
-    println!(
+    let mut out = String::new();
+    use std::fmt::Write as _;
+    let _ = writeln!(
+        out,
         "{}: ok — task {}, {} cells × {} replicates = {} runs of {} episodes (master seed {})",
         path.display(),
         spec.task.name(),
@@ -122,9 +125,10 @@ pub fn validate(path: &Path) -> Result<()> {
         spec.episodes,
         spec.seed
     );
-    println!("cell  epsilon  alpha  gamma  supervisor_fraction  waypoints  role");
+    let _ = writeln!(out, "cell  epsilon  alpha  gamma  supervisor_fraction  waypoints  role");
     for c in experiment.cells() {
-        println!(
+        let _ = writeln!(
+            out,
             "{:>4}  {:>7}  {:>5}  {:>5}  {:>19}  {:>9}  {}",
             c.id,
             c.epsilon,
@@ -135,7 +139,7 @@ pub fn validate(path: &Path) -> Result<()> {
             if c.is_baseline() { "baseline" } else { "supervised" }
         );
     }
-    Ok(())
+    crate::cli::write_stdout(out.as_bytes())
 }
 
 /// The output directory: `--out`, else `reports/<name>`.
