@@ -44,11 +44,16 @@ fn time_per_step<L>(
 
 fn gridworld(c: &mut Criterion) {
     let map = GridMap::paper();
-    let advice = WaypointSet::paper().advice_table(&map).expect("paper waypoints fit");
+    let advice = WaypointSet::paper()
+        .advice_table(&map)
+        .expect("paper waypoints fit");
     let world = GridWorld::new(map);
     let mut group = c.benchmark_group("gridworld_step");
     group.throughput(Throughput::Elements(1));
-    for (name, fraction, table) in [("unsupervised", 0.0, &[][..]), ("waypoints_f1", 1.0, &advice[..])] {
+    for (name, fraction, table) in [
+        ("unsupervised", 0.0, &[][..]),
+        ("waypoints_f1", 1.0, &advice[..]),
+    ] {
         let training = GridTraining {
             world: &world,
             advice: table,

@@ -17,7 +17,9 @@ use crate::train::{CartPoleEpisode, GridEpisode};
 /// srl: how much does a supervisor speed up Q-learning?
 #[derive(Debug, Parser)]
 #[command(name = "srl-sweep", version, about, long_about = None)]
-#[command(after_help = "Run a sweep with `srl-sweep SPEC.toml` (the same as `srl-sweep run SPEC.toml`).")]
+#[command(
+    after_help = "Run a sweep with `srl-sweep SPEC.toml` (the same as `srl-sweep run SPEC.toml`)."
+)]
 pub struct Cli {
     /// What to do.
     #[command(subcommand)]
@@ -189,7 +191,9 @@ fn lq(spec: Option<&Path>, json: bool) -> Result<()> {
     let spec = load_spec(spec, &[Section::Cartpole, Section::Lq])?;
     let d = lq_design(&spec)?;
     let rows = |m: &nalgebra::Matrix4<f64>| -> Vec<Vec<f64>> {
-        (0..4).map(|i| (0..4).map(|j| m[(i, j)]).collect()).collect()
+        (0..4)
+            .map(|i| (0..4).map(|j| m[(i, j)]).collect())
+            .collect()
     };
     if json {
         let value = serde_json::json!({
@@ -268,24 +272,41 @@ fn parse_init(text: &str) -> Result<CartPoleState> {
             .parse::<f64>()
             .ok()
             .filter(|x| x.is_finite())
-            .ok_or_else(|| Error::Input(format!("--init: component {} ({p:?}) is not a finite number", i + 1)))?;
+            .ok_or_else(|| {
+                Error::Input(format!(
+                    "--init: component {} ({p:?}) is not a finite number",
+                    i + 1
+                ))
+            })?;
     }
     Ok(CartPoleState::new(v[0], v[1], v[2], v[3]))
 }
 
 fn read_forces(path: &Path, steps: usize) -> Result<Vec<f64>> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| Error::Input(format!("{}: cannot read the forces file: {e}", path.display())))?;
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        Error::Input(format!(
+            "{}: cannot read the forces file: {e}",
+            path.display()
+        ))
+    })?;
     let mut forces = Vec::new();
     for (i, line) in text.lines().enumerate() {
         let t = line.trim();
         if t.is_empty() || t.starts_with('#') {
             continue;
         }
-        let f = t.parse::<f64>().ok().filter(|f| f.is_finite()).ok_or_else(|| {
-            let column = line.len() - line.trim_start().len() + 1;
-            Error::Input(format!("{}:{}:{column}: {t:?} is not a force in newtons", path.display(), i + 1))
-        })?;
+        let f = t
+            .parse::<f64>()
+            .ok()
+            .filter(|f| f.is_finite())
+            .ok_or_else(|| {
+                let column = line.len() - line.trim_start().len() + 1;
+                Error::Input(format!(
+                    "{}:{}:{column}: {t:?} is not a force in newtons",
+                    path.display(),
+                    i + 1
+                ))
+            })?;
         forces.push(f);
     }
     if forces.len() < steps {
@@ -305,16 +326,23 @@ fn rollout(args: &RolloutArgs) -> Result<()> {
     let forces = match (args.controller, &args.forces) {
         (Controller::OpenLoop, Some(path)) => Some(read_forces(path, args.steps)?),
         (Controller::OpenLoop, None) => {
-            return Err(Error::Input("--controller open-loop needs --forces FILE".into()));
+            return Err(Error::Input(
+                "--controller open-loop needs --forces FILE".into(),
+            ));
         }
         (_, Some(_)) => {
-            return Err(Error::Input("--forces is only used with --controller open-loop".into()));
+            return Err(Error::Input(
+                "--forces is only used with --controller open-loop".into(),
+            ));
         }
         _ => None,
     };
     let lq = match args.controller {
         Controller::OpenLoop => None,
-        _ => Some(LqController::new(&lq_design(&spec)?, params.force_magnitude)),
+        _ => Some(LqController::new(
+            &lq_design(&spec)?,
+            params.force_magnitude,
+        )),
     };
     let variant = match args.controller {
         Controller::LqClamped => LqVariant::Clamped,
@@ -367,7 +395,11 @@ fn rollout(args: &RolloutArgs) -> Result<()> {
             "recovery (steps until |theta| stays within the band): 2 deg: {}, 5 deg: {}{}",
             show(r.steps_2deg),
             show(r.steps_5deg),
-            if r.failed { " (failed: the pole passed 15 deg or the cart left the track)" } else { "" }
+            if r.failed {
+                " (failed: the pole passed 15 deg or the cart left the track)"
+            } else {
+                ""
+            }
         ))
     } else {
         None
@@ -393,7 +425,11 @@ fn rollout(args: &RolloutArgs) -> Result<()> {
 }
 
 fn fmt_force(f: f64) -> String {
-    if f.is_nan() { "nan".into() } else { format!("{f:?}") }
+    if f.is_nan() {
+        "nan".into()
+    } else {
+        format!("{f:?}")
+    }
 }
 
 fn train(args: &TrainArgs) -> Result<()> {
@@ -448,11 +484,16 @@ fn train(args: &TrainArgs) -> Result<()> {
     }
     if let Some(w) = &args.waypoints {
         if spec.task != Task::Gridworld {
-            return Err(Error::Input("--waypoints: waypoints are grid-world advice".into()));
+            return Err(Error::Input(
+                "--waypoints: waypoints are grid-world advice".into(),
+            ));
         }
         if !spec.waypoint_sets.contains_key(w) {
             let known: Vec<&str> = spec.waypoint_sets.keys().map(String::as_str).collect();
-            return Err(Error::Input(format!("--waypoints: unknown set {w:?} (known: {})", known.join(", "))));
+            return Err(Error::Input(format!(
+                "--waypoints: unknown set {w:?} (known: {})",
+                known.join(", ")
+            )));
         }
         spec.gridworld.waypoints = w.clone();
     }
@@ -463,24 +504,42 @@ fn train(args: &TrainArgs) -> Result<()> {
         alpha: spec.agent.params.alpha,
         gamma: spec.agent.params.gamma,
         supervisor_fraction: f,
-        waypoints: (spec.task == Task::Gridworld && f > 0.0).then(|| spec.gridworld.waypoints.clone()),
+        waypoints: (spec.task == Task::Gridworld && f > 0.0)
+            .then(|| spec.gridworld.waypoints.clone()),
     };
     let experiment = Experiment::new(spec)?;
     let seeds = experiment.seeds(&cell, args.replicate);
     let mut out = std::io::BufWriter::new(std::io::stdout().lock());
     let io = |e| Error::io("writing to stdout", e);
-    writeln!(out, "# srl train: task {}, {}, seed {}, replicate {}", experiment.spec().task.name(), cell.label(), experiment.spec().seed, args.replicate).map_err(io)?;
+    writeln!(
+        out,
+        "# srl train: task {}, {}, seed {}, replicate {}",
+        experiment.spec().task.name(),
+        cell.label(),
+        experiment.spec().seed,
+        args.replicate
+    )
+    .map_err(io)?;
     if let Some(training) = experiment.grid_training(&cell) {
         writeln!(out, "episode,steps,return,eval_length").map_err(io)?;
         let mut failed = Ok(());
         let o = training.run(&seeds, |e: &GridEpisode| {
             let eval = e.eval_length.map_or(String::new(), |n| n.to_string());
             if failed.is_ok() {
-                failed = writeln!(out, "{},{},{},{}", e.episode, e.steps, e.episode_return, eval);
+                failed = writeln!(
+                    out,
+                    "{},{},{},{}",
+                    e.episode, e.steps, e.episode_return, eval
+                );
             }
         });
         failed.map_err(io)?;
-        let show = |v: Option<u32>| v.map_or(format!("censored (> {})", experiment.spec().episodes), |n| n.to_string());
+        let show = |v: Option<u32>| {
+            v.map_or(
+                format!("censored (> {})", experiment.spec().episodes),
+                |n| n.to_string(),
+            )
+        };
         writeln!(out, "# optimal_length: {}", training.world.optimal_length()).map_err(io)?;
         writeln!(out, "# e_find: {}", show(o.e_find)).map_err(io)?;
         writeln!(out, "# e_conv: {}", show(o.e_conv)).map_err(io)?;
@@ -494,7 +553,11 @@ fn train(args: &TrainArgs) -> Result<()> {
                 (v.steps_upright.to_string(), v.longest_upright.to_string())
             });
             if failed.is_ok() {
-                failed = writeln!(out, "{},{},{},{},{},{a},{b}", e.episode, t.steps, t.episode_return, t.steps_upright, t.longest_upright);
+                failed = writeln!(
+                    out,
+                    "{},{},{},{},{},{a},{b}",
+                    e.episode, t.steps, t.episode_return, t.steps_upright, t.longest_upright
+                );
             }
         });
         failed.map_err(io)?;

@@ -38,14 +38,14 @@
 #![warn(missing_docs)]
 
 pub mod agent;
+pub mod cli;
 pub mod control;
 pub mod env;
-pub mod seed;
-pub mod supervisor;
-pub mod train;
 pub mod error;
-pub mod spec;
-pub mod cli;
-pub mod sweep;
-pub mod stats;
 pub mod report;
+pub mod seed;
+pub mod spec;
+pub mod stats;
+pub mod supervisor;
+pub mod sweep;
+pub mod train;

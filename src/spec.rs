@@ -36,7 +36,11 @@ pub enum Task {
 
 impl Task {
     /// All tasks, in documentation order.
-    pub const ALL: [Task; 3] = [Task::Gridworld, Task::CartpoleSwingup, Task::CartpoleBalance];
+    pub const ALL: [Task; 3] = [
+        Task::Gridworld,
+        Task::CartpoleSwingup,
+        Task::CartpoleBalance,
+    ];
 
     /// The name used in specs and output.
     pub fn name(self) -> &'static str {
@@ -357,6 +361,12 @@ pub fn suggest<'a>(name: &str, known: impl IntoIterator<Item = &'a str>) -> Opti
 }
 
 type Value<'i> = Spanned<DeValue<'i>>;
+/// A range check: `Err` carries the allowed range for the message.
+type Check = fn(f64) -> Result<(), &'static str>;
+/// Accessor of one numeric cart-pole parameter.
+type ParamSlot = fn(&mut CartPoleParams) -> &mut f64;
+/// Numbers of a list, each with its span, and the list's span.
+type SpannedList = (Vec<(f64, Range<usize>)>, Range<usize>);
 
 struct Reader<'a> {
     path: PathBuf,
@@ -389,7 +399,13 @@ const AGENT_KEYS: [&str; 6] = [
     "supervisor_fraction",
     "bootstrap",
 ];
-const SWEEP_KEYS: [&str; 5] = ["epsilon", "alpha", "gamma", "supervisor_fraction", "waypoints"];
+const SWEEP_KEYS: [&str; 5] = [
+    "epsilon",
+    "alpha",
+    "gamma",
+    "supervisor_fraction",
+    "waypoints",
+];
 const GRID_KEYS: [&str; 4] = ["map", "max_steps", "eval_max_steps", "waypoints"];
 const CARTPOLE_KEYS: [&str; 15] = [
     "friction",
@@ -411,7 +427,12 @@ const CARTPOLE_KEYS: [&str; 15] = [
 const BALANCE_KEYS: [&str; 4] = ["x", "x_dot", "theta_deg", "theta_dot_deg"];
 const SWINGUP_KEYS: [&str; 4] = ["x", "x_dot", "theta_bins", "theta_dot"];
 const LQ_KEYS: [&str; 2] = ["q_diag", "r"];
-const REPORT_KEYS: [&str; 4] = ["bootstrap_resamples", "confidence", "bootstrap_seed", "aa_splits"];
+const REPORT_KEYS: [&str; 4] = [
+    "bootstrap_resamples",
+    "confidence",
+    "bootstrap_seed",
+    "aa_splits",
+];
 
 impl<'a> Reader<'a> {
     fn new(text: &'a str, path: &Path) -> Self {
@@ -468,7 +489,10 @@ impl<'a> Reader<'a> {
                     self.error(
                         Section::Top,
                         &span,
-                        format!("task: unknown task {task:?} (expected one of {})", names.join(", ")),
+                        format!(
+                            "task: unknown task {task:?} (expected one of {})",
+                            names.join(", ")
+                        ),
                     );
                 }
             }
@@ -481,7 +505,8 @@ impl<'a> Reader<'a> {
             spec.seed = v;
         }
         spec.report.bootstrap_seed = crate::seed::mix(spec.seed, 0x0B00_7575);
-        if let Some(v) = self.integer(Section::Top, root, "replicates", "", 1, u64::from(u32::MAX)) {
+        if let Some(v) = self.integer(Section::Top, root, "replicates", "", 1, u64::from(u32::MAX))
+        {
             spec.replicates = v as u32;
         }
         if let Some(v) = self.integer(Section::Top, root, "episodes", "", 1, u64::from(u32::MAX)) {
@@ -512,11 +537,7 @@ impl<'a> Reader<'a> {
                         .get(&(name.clone(), e.index))
                         .cloned()
                         .unwrap_or(0..0);
-                    self.error(
-                        Section::Waypoints,
-                        &span,
-                        format!("waypoints.{name}: {e}"),
-                    );
+                    self.error(Section::Waypoints, &span, format!("waypoints.{name}: {e}"));
                 }
             }
         }
@@ -543,7 +564,11 @@ impl<'a> Reader<'a> {
                 .unwrap_or(0..0);
             let name = spec.gridworld.waypoints.clone();
             let message = self.unknown_set_message(&name, &spec);
-            self.error(Section::Gridworld, &span, format!("gridworld.waypoints: {message}"));
+            self.error(
+                Section::Gridworld,
+                &span,
+                format!("gridworld.waypoints: {message}"),
+            );
         }
         let runs = crate::sweep::expand(&spec).len() as u64 * u64::from(spec.replicates);
         if runs > spec.max_runs {
@@ -587,7 +612,11 @@ impl<'a> Reader<'a> {
                 } else {
                     format!("in [{context}]")
                 };
-                self.error(section, &key.span(), format!("unknown key `{k}` {where_}{hint}"));
+                self.error(
+                    section,
+                    &key.span(),
+                    format!("unknown key `{k}` {where_}{hint}"),
+                );
             }
         }
     }
@@ -623,24 +652,40 @@ impl<'a> Reader<'a> {
     fn number_of(value: &Value<'_>) -> Option<f64> {
         match value.get_ref() {
             DeValue::Float(f) => f.as_str().parse::<f64>().ok(),
-            DeValue::Integer(i) => i64::from_str_radix(i.as_str(), i.radix()).ok().map(|v| v as f64),
+            DeValue::Integer(i) => i64::from_str_radix(i.as_str(), i.radix())
+                .ok()
+                .map(|v| v as f64),
             _ => None,
         }
     }
 
-    fn float(&mut self, section: Section, table: &DeTable<'_>, key: &str, context: &str) -> Option<(f64, Range<usize>)> {
+    fn float(
+        &mut self,
+        section: Section,
+        table: &DeTable<'_>,
+        key: &str,
+        context: &str,
+    ) -> Option<(f64, Range<usize>)> {
         let value = table.get(key)?;
         match Self::number_of(value) {
             Some(v) if v.is_finite() => Some((v, value.span())),
             Some(_) => {
-                self.error(section, &value.span(), format!("{}: must be a finite number", Self::field(context, key)));
+                self.error(
+                    section,
+                    &value.span(),
+                    format!("{}: must be a finite number", Self::field(context, key)),
+                );
                 None
             }
             None => {
                 self.error(
                     section,
                     &value.span(),
-                    format!("{}: expected a number, found {}", Self::field(context, key), value.get_ref().type_str()),
+                    format!(
+                        "{}: expected a number, found {}",
+                        Self::field(context, key),
+                        value.get_ref().type_str()
+                    ),
                 );
                 None
             }
@@ -654,19 +699,31 @@ impl<'a> Reader<'a> {
         table: &DeTable<'_>,
         key: &str,
         context: &str,
-        check: fn(f64) -> Result<(), &'static str>,
+        check: Check,
     ) -> Option<f64> {
         let (v, span) = self.float(section, table, key, context)?;
         match check(v) {
             Ok(()) => Some(v),
             Err(range) => {
-                self.error(section, &span, format!("{}: {v} is outside {range}", Self::field(context, key)));
+                self.error(
+                    section,
+                    &span,
+                    format!("{}: {v} is outside {range}", Self::field(context, key)),
+                );
                 None
             }
         }
     }
 
-    fn integer(&mut self, section: Section, table: &DeTable<'_>, key: &str, context: &str, min: u64, max: u64) -> Option<u64> {
+    fn integer(
+        &mut self,
+        section: Section,
+        table: &DeTable<'_>,
+        key: &str,
+        context: &str,
+        min: u64,
+        max: u64,
+    ) -> Option<u64> {
         let value = table.get(key)?;
         let field = Self::field(context, key);
         match value.get_ref() {
@@ -682,7 +739,11 @@ impl<'a> Reader<'a> {
                     None
                 }
                 Err(_) => {
-                    self.error(section, &value.span(), format!("{field}: integer out of range"));
+                    self.error(
+                        section,
+                        &value.span(),
+                        format!("{field}: integer out of range"),
+                    );
                     None
                 }
             },
@@ -697,7 +758,13 @@ impl<'a> Reader<'a> {
         }
     }
 
-    fn string(&mut self, section: Section, table: &DeTable<'_>, key: &str, context: &str) -> Option<(String, Range<usize>)> {
+    fn string(
+        &mut self,
+        section: Section,
+        table: &DeTable<'_>,
+        key: &str,
+        context: &str,
+    ) -> Option<(String, Range<usize>)> {
         let value = table.get(key)?;
         match value.get_ref() {
             DeValue::String(s) => Some((s.to_string(), value.span())),
@@ -705,18 +772,35 @@ impl<'a> Reader<'a> {
                 self.error(
                     section,
                     &value.span(),
-                    format!("{}: expected a string, found {}", Self::field(context, key), other.type_str()),
+                    format!(
+                        "{}: expected a string, found {}",
+                        Self::field(context, key),
+                        other.type_str()
+                    ),
                 );
                 None
             }
         }
     }
 
-    fn float_list(&mut self, section: Section, table: &DeTable<'_>, key: &str, context: &str) -> Option<(Vec<(f64, Range<usize>)>, Range<usize>)> {
+    fn float_list(
+        &mut self,
+        section: Section,
+        table: &DeTable<'_>,
+        key: &str,
+        context: &str,
+    ) -> Option<SpannedList> {
         let value = table.get(key)?;
         let field = Self::field(context, key);
         let DeValue::Array(items) = value.get_ref() else {
-            self.error(section, &value.span(), format!("{field}: expected an array of numbers, found {}", value.get_ref().type_str()));
+            self.error(
+                section,
+                &value.span(),
+                format!(
+                    "{field}: expected an array of numbers, found {}",
+                    value.get_ref().type_str()
+                ),
+            );
             return None;
         };
         let mut out = Vec::new();
@@ -726,7 +810,14 @@ impl<'a> Reader<'a> {
                 Some(v) if v.is_finite() => out.push((v, item.span())),
                 _ => {
                     ok = false;
-                    self.error(section, &item.span(), format!("{field}: expected a number, found {}", item.get_ref().type_str()));
+                    self.error(
+                        section,
+                        &item.span(),
+                        format!(
+                            "{field}: expected a number, found {}",
+                            item.get_ref().type_str()
+                        ),
+                    );
                 }
             }
         }
@@ -763,7 +854,7 @@ impl<'a> Reader<'a> {
     fn read_sweep(&mut self, t: &DeTable<'_>, spec: &mut Spec) {
         let s = Section::Sweep;
         self.check_keys(s, t, &SWEEP_KEYS, "sweep");
-        let axes: [(&str, fn(f64) -> Result<(), &'static str>); 4] = [
+        let axes: [(&str, Check); 4] = [
             ("epsilon", check_unit),
             ("alpha", check_alpha),
             ("gamma", check_unit),
@@ -775,7 +866,11 @@ impl<'a> Reader<'a> {
             };
             let mut ok = true;
             if values.is_empty() {
-                self.error(s, &span, format!("sweep.{key}: the axis is empty; give at least one value or remove it"));
+                self.error(
+                    s,
+                    &span,
+                    format!("sweep.{key}: the axis is empty; give at least one value or remove it"),
+                );
                 ok = false;
             }
             for (i, (v, vspan)) in values.iter().enumerate() {
@@ -804,11 +899,22 @@ impl<'a> Reader<'a> {
                 return;
             }
             let DeValue::Array(items) = value.get_ref() else {
-                self.error(s, &value.span(), format!("sweep.waypoints: expected an array of waypoint-set names, found {}", value.get_ref().type_str()));
+                self.error(
+                    s,
+                    &value.span(),
+                    format!(
+                        "sweep.waypoints: expected an array of waypoint-set names, found {}",
+                        value.get_ref().type_str()
+                    ),
+                );
                 return;
             };
             if items.is_empty() {
-                self.error(s, &value.span(), "sweep.waypoints: the axis is empty; give at least one set name or remove it");
+                self.error(
+                    s,
+                    &value.span(),
+                    "sweep.waypoints: the axis is empty; give at least one set name or remove it",
+                );
                 return;
             }
             let mut names = Vec::new();
@@ -817,14 +923,25 @@ impl<'a> Reader<'a> {
                     DeValue::String(name) => {
                         let name = name.to_string();
                         if names.contains(&name) {
-                            self.error(s, &item.span(), format!("sweep.waypoints: {name:?} is listed twice"));
+                            self.error(
+                                s,
+                                &item.span(),
+                                format!("sweep.waypoints: {name:?} is listed twice"),
+                            );
                         } else if !spec.waypoint_sets.contains_key(&name) {
                             let message = self.unknown_set_message(&name, spec);
                             self.error(s, &item.span(), format!("sweep.waypoints: {message}"));
                         }
                         names.push(name);
                     }
-                    other => self.error(s, &item.span(), format!("sweep.waypoints: expected a set name, found {}", other.type_str())),
+                    other => self.error(
+                        s,
+                        &item.span(),
+                        format!(
+                            "sweep.waypoints: expected a set name, found {}",
+                            other.type_str()
+                        ),
+                    ),
                 }
             }
             spec.axes.waypoints = Some(names);
@@ -837,7 +954,9 @@ impl<'a> Reader<'a> {
         if let Some(value) = t.get("map") {
             match value.get_ref() {
                 DeValue::String(text) if text.trim() == "paper" => {}
-                DeValue::String(text) if !text.contains('\n') && !text.contains('#') && !text.contains('.') => {
+                DeValue::String(text)
+                    if !text.contains('\n') && !text.contains('#') && !text.contains('.') =>
+                {
                     self.error(s, &value.span(), format!("gridworld.map: unknown built-in map {:?} (the built-in map is \"paper\"; or give an ASCII block of S, G, '.' and '#')", text.trim()));
                 }
                 DeValue::String(text) => match GridMap::parse(text) {
@@ -850,16 +969,43 @@ impl<'a> Reader<'a> {
                         let span = value.span();
                         let raw = &self.text[span.clone()];
                         let (start_line, _) = self.index.position(span.start);
-                        let first = if raw.starts_with("\"\"\"\n") || raw.starts_with("'''\n") || raw.starts_with("\"\"\"\r\n") || raw.starts_with("'''\r\n") { start_line + 1 } else { start_line };
+                        let first = if raw.starts_with("\"\"\"\n")
+                            || raw.starts_with("'''\n")
+                            || raw.starts_with("\"\"\"\r\n")
+                            || raw.starts_with("'''\r\n")
+                        {
+                            start_line + 1
+                        } else {
+                            start_line
+                        };
                         let multiline = first != start_line;
                         for e in errors {
                             let line = first + e.line - 1;
-                            let column = if multiline { e.column } else { self.index.position(span.start).1 + e.column };
-                            self.errors.push((s, Diagnostic { path: self.path.clone(), line, column, message: format!("gridworld.map: {}", e.message) }));
+                            let column = if multiline {
+                                e.column
+                            } else {
+                                self.index.position(span.start).1 + e.column
+                            };
+                            self.errors.push((
+                                s,
+                                Diagnostic {
+                                    path: self.path.clone(),
+                                    line,
+                                    column,
+                                    message: format!("gridworld.map: {}", e.message),
+                                },
+                            ));
                         }
                     }
                 },
-                other => self.error(s, &value.span(), format!("gridworld.map: expected a map name or an ASCII block, found {}", other.type_str())),
+                other => self.error(
+                    s,
+                    &value.span(),
+                    format!(
+                        "gridworld.map: expected a map name or an ASCII block, found {}",
+                        other.type_str()
+                    ),
+                ),
             }
         }
         if let Some(v) = self.integer(s, t, "max_steps", "gridworld", 1, u64::from(u32::MAX)) {
@@ -870,13 +1016,22 @@ impl<'a> Reader<'a> {
         }
         if let Some((name, span)) = self.string(s, t, "waypoints", "gridworld") {
             if spec.task != Task::Gridworld {
-                self.error(s, &span, "gridworld.waypoints: waypoints only apply to task = \"gridworld\"");
+                self.error(
+                    s,
+                    &span,
+                    "gridworld.waypoints: waypoints only apply to task = \"gridworld\"",
+                );
             }
             spec.gridworld.waypoints = name;
         }
     }
 
-    fn read_waypoint_sets(&mut self, t: &DeTable<'_>, spec: &mut Spec, spans: &mut BTreeMap<(String, usize), Range<usize>>) {
+    fn read_waypoint_sets(
+        &mut self,
+        t: &DeTable<'_>,
+        spec: &mut Spec,
+        spans: &mut BTreeMap<(String, usize), Range<usize>>,
+    ) {
         let s = Section::Waypoints;
         for (key, value) in t.iter() {
             let name = key.get_ref().to_string();
@@ -890,11 +1045,19 @@ impl<'a> Reader<'a> {
             };
             self.check_keys(s, set, &["advice"], &format!("waypoints.{name}"));
             let Some(advice) = set.get("advice") else {
-                self.error(s, &key.span(), format!("waypoints.{name}: missing `advice = [[row, col, \"action\"], ...]`"));
+                self.error(
+                    s,
+                    &key.span(),
+                    format!("waypoints.{name}: missing `advice = [[row, col, \"action\"], ...]`"),
+                );
                 continue;
             };
             let DeValue::Array(items) = advice.get_ref() else {
-                self.error(s, &advice.span(), format!("waypoints.{name}.advice: expected an array of [row, col, \"action\"]"));
+                self.error(
+                    s,
+                    &advice.span(),
+                    format!("waypoints.{name}.advice: expected an array of [row, col, \"action\"]"),
+                );
                 continue;
             };
             let mut waypoints = Vec::new();
@@ -902,11 +1065,16 @@ impl<'a> Reader<'a> {
                 spans.insert((name.clone(), i), item.span());
                 match self.waypoint(item) {
                     Ok(w) => waypoints.push(w),
-                    Err(message) => self.error(s, &item.span(), format!("waypoints.{name}.advice[{i}]: {message}")),
+                    Err(message) => self.error(
+                        s,
+                        &item.span(),
+                        format!("waypoints.{name}.advice[{i}]: {message}"),
+                    ),
                 }
             }
             if waypoints.len() == items.len() {
-                spec.waypoint_sets.insert(name.clone(), WaypointSet { name, waypoints });
+                spec.waypoint_sets
+                    .insert(name.clone(), WaypointSet { name, waypoints });
             }
         }
     }
@@ -925,7 +1093,10 @@ impl<'a> Reader<'a> {
                 .filter(|&x| x >= 0)
                 .map(|x| x as usize)
                 .ok_or_else(|| format!("{what} must be a non-negative integer")),
-            other => Err(format!("{what}: expected an integer, found {}", other.type_str())),
+            other => Err(format!(
+                "{what}: expected an integer, found {}",
+                other.type_str()
+            )),
         };
         let row = coord(&parts[0], "row")?;
         let col = coord(&parts[1], "col")?;
@@ -933,7 +1104,12 @@ impl<'a> Reader<'a> {
             DeValue::String(a) => Action::from_name(a).ok_or_else(|| {
                 format!("unknown action {a:?} (expected up, down, right or left)")
             })?,
-            other => return Err(format!("action: expected a string, found {}", other.type_str())),
+            other => {
+                return Err(format!(
+                    "action: expected a string, found {}",
+                    other.type_str()
+                ));
+            }
         };
         Ok(Waypoint { row, col, action })
     }
@@ -942,7 +1118,11 @@ impl<'a> Reader<'a> {
         if let Some((values, span)) = self.float_list(Section::Cartpole, t, key, context) {
             let v: Vec<f64> = values.into_iter().map(|(v, _)| v).collect();
             if v.windows(2).any(|w| w[0] >= w[1]) {
-                self.error(Section::Cartpole, &span, format!("{context}.{key}: edges must be strictly increasing"));
+                self.error(
+                    Section::Cartpole,
+                    &span,
+                    format!("{context}.{key}: edges must be strictly increasing"),
+                );
             } else {
                 *target = v;
             }
@@ -969,7 +1149,7 @@ impl<'a> Reader<'a> {
                 _ => self.error(s, &span, format!("cartpole.integrator: unknown integrator {name:?} (expected \"euler\" or \"semi-implicit\")")),
             }
         }
-        let positive: [(&str, fn(&mut CartPoleParams) -> &mut f64); 7] = [
+        let positive: [(&str, ParamSlot); 7] = [
             ("cart_mass", |p| &mut p.cart_mass),
             ("pole_mass", |p| &mut p.pole_mass),
             ("pole_half_length", |p| &mut p.pole_half_length),
@@ -983,7 +1163,7 @@ impl<'a> Reader<'a> {
                 *slot(&mut spec.cartpole.params) = v;
             }
         }
-        let non_negative: [(&str, fn(&mut CartPoleParams) -> &mut f64); 2] = [
+        let non_negative: [(&str, ParamSlot); 2] = [
             ("cart_friction", |p| &mut p.cart_friction),
             ("pole_friction", |p| &mut p.pole_friction),
         ];
@@ -1002,12 +1182,22 @@ impl<'a> Reader<'a> {
             self.check_keys(s, b, &BALANCE_KEYS, "cartpole.balance");
             let ctx = "cartpole.balance";
             let e = &mut spec.cartpole.balance;
-            let (mut x, mut xd, mut th, mut thd) = (e.x.clone(), e.x_dot.clone(), e.theta_deg.clone(), e.theta_dot_deg.clone());
+            let (mut x, mut xd, mut th, mut thd) = (
+                e.x.clone(),
+                e.x_dot.clone(),
+                e.theta_deg.clone(),
+                e.theta_dot_deg.clone(),
+            );
             self.edges(b, "x", ctx, &mut x);
             self.edges(b, "x_dot", ctx, &mut xd);
             self.edges(b, "theta_deg", ctx, &mut th);
             self.edges(b, "theta_dot_deg", ctx, &mut thd);
-            spec.cartpole.balance = BalanceEdges { x, x_dot: xd, theta_deg: th, theta_dot_deg: thd };
+            spec.cartpole.balance = BalanceEdges {
+                x,
+                x_dot: xd,
+                theta_deg: th,
+                theta_dot_deg: thd,
+            };
         }
         if let Some(b) = self.table(s, t, "swingup") {
             self.check_keys(s, b, &SWINGUP_KEYS, "cartpole.swingup");
@@ -1017,8 +1207,15 @@ impl<'a> Reader<'a> {
             self.edges(b, "x", ctx, &mut x);
             self.edges(b, "x_dot", ctx, &mut xd);
             self.edges(b, "theta_dot", ctx, &mut thd);
-            let bins = self.integer(s, b, "theta_bins", ctx, 1, 3_600).map_or(e.theta_bins, |v| v as usize);
-            spec.cartpole.swingup = SwingUpEdges { x, x_dot: xd, theta_bins: bins, theta_dot: thd };
+            let bins = self
+                .integer(s, b, "theta_bins", ctx, 1, 3_600)
+                .map_or(e.theta_bins, |v| v as usize);
+            spec.cartpole.swingup = SwingUpEdges {
+                x,
+                x_dot: xd,
+                theta_bins: bins,
+                theta_dot: thd,
+            };
         }
     }
 
@@ -1027,12 +1224,23 @@ impl<'a> Reader<'a> {
         self.check_keys(s, t, &LQ_KEYS, "lq");
         if let Some((values, span)) = self.float_list(s, t, "q_diag", "lq") {
             if values.len() != 4 {
-                self.error(s, &span, format!("lq.q_diag: expected 4 weights for (x, x_dot, theta, theta_dot), found {}", values.len()));
+                self.error(
+                    s,
+                    &span,
+                    format!(
+                        "lq.q_diag: expected 4 weights for (x, x_dot, theta, theta_dot), found {}",
+                        values.len()
+                    ),
+                );
             } else {
                 let mut ok = true;
                 for (v, vspan) in &values {
                     if *v < 0.0 {
-                        self.error(s, vspan, format!("lq.q_diag: {v} is negative; Q must be positive semidefinite"));
+                        self.error(
+                            s,
+                            vspan,
+                            format!("lq.q_diag: {v} is negative; Q must be positive semidefinite"),
+                        );
                         ok = false;
                     }
                 }
@@ -1043,7 +1251,11 @@ impl<'a> Reader<'a> {
         }
         if let Some((v, span)) = self.float(s, t, "r", "lq") {
             if v <= 0.0 {
-                self.error(s, &span, format!("lq.r: {v} must be > 0 (R must be positive definite)"));
+                self.error(
+                    s,
+                    &span,
+                    format!("lq.r: {v} must be > 0 (R must be positive definite)"),
+                );
             } else {
                 spec.lq.r = v;
             }
@@ -1069,15 +1281,27 @@ impl<'a> Reader<'a> {
 }
 
 fn check_unit(v: f64) -> Result<(), &'static str> {
-    if (0.0..=1.0).contains(&v) { Ok(()) } else { Err("[0, 1]") }
+    if (0.0..=1.0).contains(&v) {
+        Ok(())
+    } else {
+        Err("[0, 1]")
+    }
 }
 
 fn check_alpha(v: f64) -> Result<(), &'static str> {
-    if v > 0.0 && v <= 1.0 { Ok(()) } else { Err("(0, 1]") }
+    if v > 0.0 && v <= 1.0 {
+        Ok(())
+    } else {
+        Err("(0, 1]")
+    }
 }
 
 fn check_open_unit(v: f64) -> Result<(), &'static str> {
-    if v > 0.0 && v < 1.0 { Ok(()) } else { Err("(0, 1)") }
+    if v > 0.0 && v < 1.0 {
+        Ok(())
+    } else {
+        Err("(0, 1)")
+    }
 }
 
 fn check_positive(v: f64) -> Result<(), &'static str> {
@@ -1115,9 +1339,22 @@ mod tests {
         let text = "task = \"gridworld\"\nepisodez = 3\n[agent]\nepsilon = 1.5\nalpha = 0\n[sweep]\nsupervisor_fraction = []\n";
         let err = parse(text).unwrap_err();
         let msgs: Vec<String> = err.0.iter().map(|d| d.to_string()).collect();
-        assert!(msgs.iter().any(|m| m.starts_with("t.toml:2:1: unknown key `episodez`") && m.contains("did you mean `episodes`")), "{msgs:?}");
-        assert!(msgs.iter().any(|m| m.starts_with("t.toml:4:11: agent.epsilon: 1.5 is outside [0, 1]")), "{msgs:?}");
-        assert!(msgs.iter().any(|m| m.starts_with("t.toml:5:9: agent.alpha: 0 is outside (0, 1]")), "{msgs:?}");
+        assert!(
+            msgs.iter()
+                .any(|m| m.starts_with("t.toml:2:1: unknown key `episodez`")
+                    && m.contains("did you mean `episodes`")),
+            "{msgs:?}"
+        );
+        assert!(
+            msgs.iter()
+                .any(|m| m.starts_with("t.toml:4:11: agent.epsilon: 1.5 is outside [0, 1]")),
+            "{msgs:?}"
+        );
+        assert!(
+            msgs.iter()
+                .any(|m| m.starts_with("t.toml:5:9: agent.alpha: 0 is outside (0, 1]")),
+            "{msgs:?}"
+        );
         assert!(msgs.iter().any(|m| m.starts_with("t.toml:7:23: sweep.supervisor_fraction: the axis is empty")), "{msgs:?}");
     }
 

@@ -396,7 +396,11 @@ impl<'a> CartPoleTraining<'a> {
     }
 
     /// Trains and returns the metrics.
-    pub fn run(&self, seeds: &RunSeeds, on_episode: impl FnMut(&CartPoleEpisode)) -> CartPoleOutcome {
+    pub fn run(
+        &self,
+        seeds: &RunSeeds,
+        on_episode: impl FnMut(&CartPoleEpisode),
+    ) -> CartPoleOutcome {
         self.run_with_table(seeds, on_episode).0
     }
 

@@ -54,7 +54,7 @@ fn open_loop_trajectory_from_hanging_matches_reference_to_1e_10() {
         let p = k % 24;
         let force = if !(5..19).contains(&p) {
             10.0
-        } else if p < 7 || p >= 17 {
+        } else if !(7..17).contains(&p) {
             0.0
         } else {
             -10.0
@@ -114,15 +114,29 @@ fn lq_variants_recover_as_spec_reference_says() {
     // SPEC §3 reference: unclamped 69 (2°) and 46 (5°); nearest-action never (2°) and 122 (5°).
     let params = CartPoleParams::default();
     let controller = lq();
-    let unclamped = run_recovery(&params, |s| controller.force(s, LqVariant::Unclamped), |_, _, _| {});
-    assert_eq!((unclamped.steps_2deg, unclamped.steps_5deg), (Some(69), Some(46)));
-    let nearest = run_recovery(&params, |s| controller.force(s, LqVariant::Nearest), |_, _, _| {});
+    let unclamped = run_recovery(
+        &params,
+        |s| controller.force(s, LqVariant::Unclamped),
+        |_, _, _| {},
+    );
+    assert_eq!(
+        (unclamped.steps_2deg, unclamped.steps_5deg),
+        (Some(69), Some(46))
+    );
+    let nearest = run_recovery(
+        &params,
+        |s| controller.force(s, LqVariant::Nearest),
+        |_, _, _| {},
+    );
     assert_eq!((nearest.steps_2deg, nearest.steps_5deg), (None, Some(122)));
     assert!(!nearest.failed);
 }
 
 fn json() -> serde_json::Value {
-    let path = format!("{}/tests/fixtures/lq_default.json", env!("CARGO_MANIFEST_DIR"));
+    let path = format!(
+        "{}/tests/fixtures/lq_default.json",
+        env!("CARGO_MANIFEST_DIR")
+    );
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
 
@@ -144,14 +158,34 @@ fn lq_design_matches_scipy_to_relative_1e_8() {
         rel_close(d.k[i], num(&reference["K"][i]), &format!("K[{i}]"));
         rel_close(d.b_d[i], num(&reference["B_d"][i]), &format!("B_d[{i}]"));
         rel_close(d.b[i], num(&reference["B"][i]), &format!("B[{i}]"));
-        rel_close(d.weights.q_diag[i], num(&reference["Q_diag"][i]), &format!("Q[{i}]"));
+        rel_close(
+            d.weights.q_diag[i],
+            num(&reference["Q_diag"][i]),
+            &format!("Q[{i}]"),
+        );
         for j in 0..4 {
-            rel_close(d.p[(i, j)], num(&reference["P"][i][j]), &format!("P[{i}][{j}]"));
-            rel_close(d.a_d[(i, j)], num(&reference["A_d"][i][j]), &format!("A_d[{i}][{j}]"));
-            rel_close(d.a[(i, j)], num(&reference["A"][i][j]), &format!("A[{i}][{j}]"));
+            rel_close(
+                d.p[(i, j)],
+                num(&reference["P"][i][j]),
+                &format!("P[{i}][{j}]"),
+            );
+            rel_close(
+                d.a_d[(i, j)],
+                num(&reference["A_d"][i][j]),
+                &format!("A_d[{i}][{j}]"),
+            );
+            rel_close(
+                d.a[(i, j)],
+                num(&reference["A"][i][j]),
+                &format!("A[{i}][{j}]"),
+            );
         }
     }
-    rel_close(d.max_abs_eigenvalue, num(&reference["max_abs_eigenvalue"]), "max |eig|");
+    rel_close(
+        d.max_abs_eigenvalue,
+        num(&reference["max_abs_eigenvalue"]),
+        "max |eig|",
+    );
     let mut want: Vec<(f64, f64)> = reference["closed_loop_eigenvalues"]
         .as_array()
         .unwrap()
@@ -167,16 +201,18 @@ fn lq_design_matches_scipy_to_relative_1e_8() {
     }
     // SPEC's printed K, to its 10 decimals.
     let spec_k = [-4.2226090391, -8.3387258061, -69.9610690750, -16.6062803943];
-    for i in 0..4 {
-        assert!((d.k[i] - spec_k[i]).abs() < 1e-9);
+    for (i, want) in spec_k.iter().enumerate() {
+        assert!((d.k[i] - want).abs() < 1e-9);
     }
 }
 
 #[test]
 fn florian_and_barto_agree_exactly_without_friction() {
-    let mut florian = CartPoleParams::default();
-    florian.cart_friction = 0.0;
-    florian.pole_friction = 0.0;
+    let florian = CartPoleParams {
+        cart_friction: 0.0,
+        pole_friction: 0.0,
+        ..CartPoleParams::default()
+    };
     let barto = CartPoleParams {
         friction: Friction::Barto,
         ..florian

@@ -47,19 +47,32 @@ fn e_find_over_200_seeds_lands_within_the_reference_spread() {
     let map = GridMap::paper();
     let advice = WaypointSet::paper().advice_table(&map).unwrap();
     let world = GridWorld::new(map);
-    for (f, table, ref_mean, ref_median) in [(0.0, &[][..], 31.1, 31.0), (1.0, &advice[..], 18.9, 19.0)] {
+    for (f, table, ref_mean, ref_median) in
+        [(0.0, &[][..], 31.1, 31.0), (1.0, &advice[..], 18.9, 19.0)]
+    {
         let runs = outcomes(&training(&world, table, f), 200, "e_find");
         let finds: Vec<f64> = runs
             .iter()
-            .map(|o| f64::from(o.e_find.expect("every run finds the optimum within 150 episodes")))
+            .map(|o| {
+                f64::from(
+                    o.e_find
+                        .expect("every run finds the optimum within 150 episodes"),
+                )
+            })
             .collect();
         let (m, sd) = mean_sd(&finds);
         let se = sd / (finds.len() as f64).sqrt();
-        assert!((m - ref_mean).abs() <= 3.0 * se, "f = {f}: mean {m:.2} vs reference {ref_mean} (se {se:.2})");
+        assert!(
+            (m - ref_mean).abs() <= 3.0 * se,
+            "f = {f}: mean {m:.2} vs reference {ref_mean} (se {se:.2})"
+        );
         let mut sorted = finds.clone();
         sorted.sort_by(f64::total_cmp);
         let median = (sorted[99] + sorted[100]) / 2.0;
-        assert!((median - ref_median).abs() <= 2.0, "f = {f}: median {median} vs {ref_median}");
+        assert!(
+            (median - ref_median).abs() <= 2.0,
+            "f = {f}: median {median} vs {ref_median}"
+        );
     }
 }
 
@@ -84,10 +97,17 @@ fn waypoint_trap_plain_max_stalls_and_advice_consistent_converges() {
         });
         assert_eq!(o.e_conv, None, "plain max converged on seed {r}");
     }
-    assert!(capped as f64 >= 0.9 * episodes as f64 * 197.0 / 200.0, "{capped} of {episodes} episodes hit the cap");
+    assert!(
+        capped as f64 >= 0.9 * episodes as f64 * 197.0 / 200.0,
+        "{capped} of {episodes} episodes hit the cap"
+    );
     t.bootstrap = Bootstrap::AdviceConsistent;
     let converged = (0..20)
-        .filter(|&r| t.run(&RunSeeds::derive(7, r, stable_key("trap")), |_| {}).e_conv.is_some())
+        .filter(|&r| {
+            t.run(&RunSeeds::derive(7, r, stable_key("trap")), |_| {})
+                .e_conv
+                .is_some()
+        })
         .count();
     assert_eq!(converged, 20);
 }

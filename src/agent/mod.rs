@@ -147,7 +147,12 @@ impl<const A: usize> QTable<A> {
     /// The ε-greedy choice: with probability ε (`explore`) a uniformly random action, else
     /// [`Self::greedy_random`].
     #[inline]
-    pub fn epsilon_greedy<R: Rng + ?Sized>(&self, state: usize, explore: Chance, rng: &mut R) -> usize {
+    pub fn epsilon_greedy<R: Rng + ?Sized>(
+        &self,
+        state: usize,
+        explore: Chance,
+        rng: &mut R,
+    ) -> usize {
         if explore.sample(rng) {
             rng.random_range(0..A)
         } else {
@@ -221,7 +226,9 @@ mod tests {
         q.update(0, 2, 1.0, 1.0);
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(2);
         assert!((0..1000).all(|_| q.epsilon_greedy(0, Chance::new(0.0), &mut rng) == 2));
-        let picks_of_0 = (0..30_000).filter(|_| q.epsilon_greedy(0, Chance::new(1.0), &mut rng) == 0).count();
+        let picks_of_0 = (0..30_000)
+            .filter(|_| q.epsilon_greedy(0, Chance::new(1.0), &mut rng) == 0)
+            .count();
         assert!((9_590..=10_410).contains(&picks_of_0));
     }
 }

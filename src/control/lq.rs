@@ -100,10 +100,22 @@ pub fn linearise(p: &CartPoleParams) -> (Matrix4<f64>, Vector4<f64>) {
     let th_force = -1.0 / (total_mass * d);
     let r = ml / total_mass;
     let a = Matrix4::new(
-        0.0, 1.0, 0.0, 0.0, //
-        0.0, 0.0, -r * th_theta, -r * th_thetadot, //
-        0.0, 0.0, 0.0, 1.0, //
-        0.0, 0.0, th_theta, th_thetadot,
+        0.0,
+        1.0,
+        0.0,
+        0.0, //
+        0.0,
+        0.0,
+        -r * th_theta,
+        -r * th_thetadot, //
+        0.0,
+        0.0,
+        0.0,
+        1.0, //
+        0.0,
+        0.0,
+        th_theta,
+        th_thetadot,
     );
     let b = Vector4::new(0.0, 1.0 / total_mass - r * th_force, 0.0, th_force);
     (a, b)
@@ -151,7 +163,8 @@ pub fn design(params: &CartPoleParams, weights: &LqWeights) -> Result<LqDesign, 
             break;
         }
     }
-    if !(change < RICCATI_TOLERANCE) {
+    // `change` may be NaN after a blow-up; only a finite small change counts as converged.
+    if change.is_nan() || change >= RICCATI_TOLERANCE {
         return Err(LqError::NoConvergence { iterations, change });
     }
     let s = r + (b_d.transpose() * p * b_d)[0];
@@ -256,12 +269,23 @@ mod tests {
     #[test]
     fn negative_or_zero_weights_are_refused() {
         let p = CartPoleParams::default();
-        let mut w = LqWeights::default();
-        w.r = 0.0;
-        assert!(matches!(design(&p, &w), Err(LqError::Weights { field: "r", .. })));
+        let w = LqWeights {
+            r: 0.0,
+            ..LqWeights::default()
+        };
+        assert!(matches!(
+            design(&p, &w),
+            Err(LqError::Weights { field: "r", .. })
+        ));
         let mut w = LqWeights::default();
         w.q_diag[2] = -1.0;
-        assert!(matches!(design(&p, &w), Err(LqError::Weights { field: "q_diag", .. })));
+        assert!(matches!(
+            design(&p, &w),
+            Err(LqError::Weights {
+                field: "q_diag",
+                ..
+            })
+        ));
     }
 
     #[test]

@@ -226,7 +226,8 @@ mod tests {
         let expected = 270 + ((2 * 7 + 3) * 33 + 16) * 11 + 5;
         assert_eq!(b.index(&hanging), expected);
         // The same state one full turn later maps to the same box.
-        let turned = CartPoleState::new(0.0, 0.0, std::f64::consts::PI + std::f64::consts::TAU, 0.0);
+        let turned =
+            CartPoleState::new(0.0, 0.0, std::f64::consts::PI + std::f64::consts::TAU, 0.0);
         assert_eq!(b.index(&turned), expected);
     }
 
@@ -244,15 +245,22 @@ mod tests {
         let b = Boxes::paper();
         for k in 0..10_000 {
             let t = f64::from(k);
-            let s = CartPoleState::new((t * 0.37).sin() * 3.0, (t * 0.11).cos() * 5.0, t * 0.013 - 60.0, (t * 0.07).sin() * 9.0);
+            let s = CartPoleState::new(
+                (t * 0.37).sin() * 3.0,
+                (t * 0.11).cos() * 5.0,
+                t * 0.013 - 60.0,
+                (t * 0.07).sin() * 9.0,
+            );
             assert!(b.index(&s) < b.n_states());
         }
     }
 
     #[test]
     fn unsorted_edges_are_refused() {
-        let mut e = BalanceEdges::default();
-        e.x = vec![0.8, -0.8];
+        let e = BalanceEdges {
+            x: vec![0.8, -0.8],
+            ..BalanceEdges::default()
+        };
         let err = Boxes::new(&e, &SwingUpEdges::default()).unwrap_err();
         assert_eq!(err.field, "balance.x");
     }

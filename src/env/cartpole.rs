@@ -153,7 +153,11 @@ pub fn wrap_angle(theta: f64) -> f64 {
     } else {
         let wrapped = theta - TAU * ((theta + PI) / TAU).floor();
         // Rounding can land exactly on +π; fold it to the left end of the interval.
-        if wrapped >= PI { wrapped - TAU } else { wrapped }
+        if wrapped >= PI {
+            wrapped - TAU
+        } else {
+            wrapped
+        }
     }
 }
 

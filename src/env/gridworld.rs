@@ -89,7 +89,11 @@ pub struct MapError {
 
 impl fmt::Display for MapError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "map line {}, column {}: {}", self.line, self.column, self.message)
+        write!(
+            f,
+            "map line {}, column {}: {}",
+            self.line, self.column, self.message
+        )
     }
 }
 
@@ -201,7 +205,9 @@ impl GridMap {
                     errors.push(MapError {
                         line,
                         column,
-                        message: format!("the map has {n} cells marked {what}; it needs exactly one"),
+                        message: format!(
+                            "the map has {n} cells marked {what}; it needs exactly one"
+                        ),
                     });
                 }
             }
@@ -439,18 +445,31 @@ mod tests {
         let world = GridWorld::new(GridMap::paper());
         let s = world.start();
         // From (9,0), Left leaves the map and Down leaves the map.
-        assert_eq!(world.step(s, Action::Left as usize), (s, BUMP_REWARD, false));
-        assert_eq!(world.step(s, Action::Down as usize), (s, BUMP_REWARD, false));
+        assert_eq!(
+            world.step(s, Action::Left as usize),
+            (s, BUMP_REWARD, false)
+        );
+        assert_eq!(
+            world.step(s, Action::Down as usize),
+            (s, BUMP_REWARD, false)
+        );
         // Up moves to (8,0).
         assert_eq!(world.step(s, Action::Up as usize), (80, MOVE_REWARD, false));
         // Entering G from (0,8) with Right costs −1 and terminates.
-        assert_eq!(world.step(8, Action::Right as usize), (9, MOVE_REWARD, true));
+        assert_eq!(
+            world.step(8, Action::Right as usize),
+            (9, MOVE_REWARD, true)
+        );
     }
 
     #[test]
     fn invalid_maps_are_rejected_with_positions() {
         let ragged = GridMap::parse("S..\n..\n..G").unwrap_err();
-        assert!(ragged.iter().any(|e| e.line == 2 && e.message.contains("ragged")));
+        assert!(
+            ragged
+                .iter()
+                .any(|e| e.line == 2 && e.message.contains("ragged"))
+        );
         let unknown = GridMap::parse("S.x\n..G").unwrap_err();
         assert_eq!((unknown[0].line, unknown[0].column), (1, 3));
         let two_starts = GridMap::parse("S.S\n..G").unwrap_err();

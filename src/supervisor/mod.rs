@@ -164,8 +164,16 @@ mod tests {
         let set = WaypointSet {
             name: "bad".into(),
             waypoints: vec![
-                Waypoint { row: 1, col: 6, action: Action::Up },
-                Waypoint { row: 10, col: 0, action: Action::Up },
+                Waypoint {
+                    row: 1,
+                    col: 6,
+                    action: Action::Up,
+                },
+                Waypoint {
+                    row: 10,
+                    col: 0,
+                    action: Action::Up,
+                },
             ],
         };
         let errors = set.validate(&map);

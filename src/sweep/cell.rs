@@ -73,7 +73,10 @@ impl Cell {
 
     /// A short label for tables and legends, e.g. `ε=0.1 f=1 paper`.
     pub fn label(&self) -> String {
-        let mut s = format!("ε={} α={} γ={} f={}", self.epsilon, self.alpha, self.gamma, self.supervisor_fraction);
+        let mut s = format!(
+            "ε={} α={} γ={} f={}",
+            self.epsilon, self.alpha, self.gamma, self.supervisor_fraction
+        );
         if let Some(w) = &self.waypoints {
             let _ = write!(s, " {w}");
         }
@@ -90,7 +93,10 @@ pub fn expand(spec: &Spec) -> Vec<Cell> {
     let epsilons = one(&spec.axes.epsilon, a.epsilon);
     let alphas = one(&spec.axes.alpha, a.alpha);
     let gammas = one(&spec.axes.gamma, a.gamma);
-    let fractions = one(&spec.axes.supervisor_fraction, spec.agent.supervisor_fraction);
+    let fractions = one(
+        &spec.axes.supervisor_fraction,
+        spec.agent.supervisor_fraction,
+    );
     let waypoint_sets: Vec<Option<String>> = match spec.task {
         Task::Gridworld => spec
             .axes
@@ -357,7 +363,9 @@ mod tests {
 
     #[test]
     fn epsilon_sweep_expands_to_ten_cells_with_baselines_first() {
-        let s = spec("[sweep]\nepsilon = [0.01, 0.05, 0.1, 0.2, 0.3]\nsupervisor_fraction = [0.0, 1.0]\nwaypoints = [\"paper\"]\n");
+        let s = spec(
+            "[sweep]\nepsilon = [0.01, 0.05, 0.1, 0.2, 0.3]\nsupervisor_fraction = [0.0, 1.0]\nwaypoints = [\"paper\"]\n",
+        );
         let cells = expand(&s);
         assert_eq!(cells.len(), 10);
         let order: Vec<(f64, f64, Option<&str>)> = cells

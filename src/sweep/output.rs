@@ -133,7 +133,8 @@ fn csv_bytes(header: &[&str], rows: impl Iterator<Item = Vec<String>>) -> Result
     for row in rows {
         w.write_record(&row).map_err(fail)?;
     }
-    w.into_inner().map_err(|e| Error::Failed(format!("formatting CSV: {e}")))
+    w.into_inner()
+        .map_err(|e| Error::Failed(format!("formatting CSV: {e}")))
 }
 
 /// The bytes of `runs.csv` for `entries` (any order; written sorted by run id).
@@ -171,7 +172,11 @@ pub fn runs_csv(experiment: &Experiment, entries: &[&LedgerEntry]) -> Result<Vec
     let rows = sorted.into_iter().map(|e| {
         let r = &e.record;
         let cell = &experiment.cells()[r.cell_id];
-        let mut row = vec![r.run_id.to_string(), r.cell_id.to_string(), task.to_string()];
+        let mut row = vec![
+            r.run_id.to_string(),
+            r.cell_id.to_string(),
+            task.to_string(),
+        ];
         row.extend(cell_fields(cell));
         row.extend([
             r.replicate.to_string(),
@@ -269,7 +274,16 @@ pub fn curves_runs_csv(experiment: &Experiment, entries: &[&LedgerEntry]) -> Res
     let metrics = experiment.curve_metrics();
     let mut sorted: Vec<&LedgerEntry> = entries.to_vec();
     sorted.sort_by_key(|e| e.record.run_id);
-    let header = ["run_id", "cell_id", "replicate", "metric", "block", "episode_first", "episode_last", "value"];
+    let header = [
+        "run_id",
+        "cell_id",
+        "replicate",
+        "metric",
+        "block",
+        "episode_first",
+        "episode_last",
+        "value",
+    ];
     let mut rows = Vec::new();
     for e in sorted {
         for (m, metric) in metrics.iter().enumerate() {
@@ -293,5 +307,9 @@ pub fn curves_runs_csv(experiment: &Experiment, entries: &[&LedgerEntry]) -> Res
 
 /// A float as CSV text: shortest round-trip form, empty for NaN.
 pub fn num(v: f64) -> String {
-    if v.is_nan() { String::new() } else { v.to_string() }
+    if v.is_nan() {
+        String::new()
+    } else {
+        v.to_string()
+    }
 }

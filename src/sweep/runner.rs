@@ -15,7 +15,9 @@ use crate::spec::Spec;
 
 use super::cell::Experiment;
 use super::curve::{CurveAccumulator, CurveLayout};
-use super::output::{LedgerEntry, LedgerWriter, curves_csv, curves_runs_csv, read_ledger, runs_csv};
+use super::output::{
+    LedgerEntry, LedgerWriter, curves_csv, curves_runs_csv, read_ledger, runs_csv,
+};
 use super::shard::Shard;
 
 /// Arguments of `srl-sweep run`.
@@ -68,10 +70,17 @@ pub const SWEEP_FILES: [&str; 12] = [
 /// Reads a sweep spec: every section, and `task` must be given.
 pub fn load_sweep_spec(path: &Path) -> Result<Spec> {
     if !path.exists() {
-        return Err(Error::Input(format!("{}: no such spec file", path.display())));
+        return Err(Error::Input(format!(
+            "{}: no such spec file",
+            path.display()
+        )));
     }
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| Error::Input(format!("{}: cannot read the spec file: {e}", path.display())))?;
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        Error::Input(format!(
+            "{}: cannot read the spec file: {e}",
+            path.display()
+        ))
+    })?;
     let spec = Spec::parse(&text, path, &Spec::ALL_SECTIONS)?;
     if !spec.task_given {
         return Err(Diagnostics(vec![Diagnostic {
@@ -125,7 +134,10 @@ pub fn validate(path: &Path) -> Result<()> {
         spec.episodes,
         spec.seed
     );
-    let _ = writeln!(out, "cell  epsilon  alpha  gamma  supervisor_fraction  waypoints  role");
+    let _ = writeln!(
+        out,
+        "cell  epsilon  alpha  gamma  supervisor_fraction  waypoints  role"
+    );
     for c in experiment.cells() {
         let _ = writeln!(
             out,
@@ -136,7 +148,11 @@ pub fn validate(path: &Path) -> Result<()> {
             c.gamma,
             c.supervisor_fraction,
             c.waypoints.as_deref().unwrap_or("-"),
-            if c.is_baseline() { "baseline" } else { "supervised" }
+            if c.is_baseline() {
+                "baseline"
+            } else {
+                "supervised"
+            }
         );
     }
     crate::cli::write_stdout(out.as_bytes())
@@ -209,7 +225,11 @@ pub fn run(args: &RunArgs) -> Result<()> {
             None => {
                 for f in SWEEP_FILES {
                     let p = dir.join(f);
-                    let removed = if p.is_dir() { std::fs::remove_dir_all(&p) } else { std::fs::remove_file(&p) };
+                    let removed = if p.is_dir() {
+                        std::fs::remove_dir_all(&p)
+                    } else {
+                        std::fs::remove_file(&p)
+                    };
                     if let Err(e) = removed {
                         if e.kind() != std::io::ErrorKind::NotFound {
                             return Err(Error::io(format!("removing {}", p.display()), e));
@@ -226,9 +246,11 @@ pub fn run(args: &RunArgs) -> Result<()> {
     } else {
         check_recorded_spec(&dir, experiment.spec())?
     };
-    std::fs::create_dir_all(&dir).map_err(|e| Error::io(format!("creating {}", dir.display()), e))?;
+    std::fs::create_dir_all(&dir)
+        .map_err(|e| Error::io(format!("creating {}", dir.display()), e))?;
     if let Some(s) = &shard {
-        std::fs::create_dir_all(s.dir(&dir)).map_err(|e| Error::io(format!("creating {}", s.dir(&dir).display()), e))?;
+        std::fs::create_dir_all(s.dir(&dir))
+            .map_err(|e| Error::io(format!("creating {}", s.dir(&dir).display()), e))?;
     }
     if !recorded {
         write_atomic(&dir.join("spec.toml"), spec_text.as_bytes())?;
@@ -236,8 +258,14 @@ pub fn run(args: &RunArgs) -> Result<()> {
 
     let ledger = read_ledger(&ledger_path)?;
     let total = experiment.n_runs();
-    let mine: Vec<u64> = (0..total).filter(|id| shard.as_ref().is_none_or(|s| s.owns(*id))).collect();
-    let pending: Vec<u64> = mine.iter().copied().filter(|id| !ledger.entries.contains_key(id)).collect();
+    let mine: Vec<u64> = (0..total)
+        .filter(|id| shard.as_ref().is_none_or(|s| s.owns(*id)))
+        .collect();
+    let pending: Vec<u64> = mine
+        .iter()
+        .copied()
+        .filter(|id| !ledger.entries.contains_key(id))
+        .collect();
     let already = mine.len() - pending.len();
 
     let start_time = SystemTime::now();
@@ -259,15 +287,23 @@ pub fn run(args: &RunArgs) -> Result<()> {
     let finished = AtomicBool::new(false);
     std::thread::scope(|scope| {
         let progress = scope.spawn(|| {
-            progress_loop(args.quiet, pending.len() as u64, &done, &steps, &finished, started)
+            progress_loop(
+                args.quiet,
+                pending.len() as u64,
+                &done,
+                &steps,
+                &finished,
+                started,
+            )
         });
         pool.install(|| {
             pending.par_iter().for_each(|&run_id| {
                 if STOP.load(Ordering::Relaxed) {
                     return;
                 }
-                let mut curves: Vec<CurveAccumulator> =
-                    (0..n_metrics).map(|_| CurveAccumulator::new(layout)).collect();
+                let mut curves: Vec<CurveAccumulator> = (0..n_metrics)
+                    .map(|_| CurveAccumulator::new(layout))
+                    .collect();
                 let record = experiment.run(run_id, &mut curves);
                 steps.fetch_add(record.total_steps, Ordering::Relaxed);
                 let entry = LedgerEntry {
@@ -288,12 +324,19 @@ pub fn run(args: &RunArgs) -> Result<()> {
         let _ = progress.join();
     });
     if let Some(e) = write_error.into_inner().expect("error lock") {
-        return Err(Error::io(format!("appending to {}", ledger_path.display()), e));
+        return Err(Error::io(
+            format!("appending to {}", ledger_path.display()),
+            e,
+        ));
     }
     let ran = done.load(Ordering::SeqCst);
     let wall = started.elapsed().as_secs_f64();
     if STOP.load(Ordering::SeqCst) {
-        let mut resume = format!("srl-sweep run {} --out {} --resume", args.spec.display(), dir.display());
+        let mut resume = format!(
+            "srl-sweep run {} --out {} --resume",
+            args.spec.display(),
+            dir.display()
+        );
         if let Some(s) = &args.shard {
             resume.push_str(&format!(" --shard {s}"));
         }
@@ -329,7 +372,13 @@ pub fn run(args: &RunArgs) -> Result<()> {
         }
         None => {
             let ledger = read_ledger(&ledger_path)?;
-            finalize(&dir, &experiment, &ledger.entries.values().collect::<Vec<_>>(), &timing, args.save_curves)?;
+            finalize(
+                &dir,
+                &experiment,
+                &ledger.entries.values().collect::<Vec<_>>(),
+                &timing,
+                args.save_curves,
+            )?;
             if !args.quiet {
                 eprintln!(
                     "{} runs ({} now) in {:.2} s wall with {jobs} jobs; results in {}",
@@ -381,7 +430,10 @@ pub fn finalize(
     write_atomic(&dir.join("runs.csv"), &runs_csv(experiment, entries)?)?;
     write_atomic(&dir.join("curves.csv"), &curves_csv(experiment, entries)?)?;
     if save_curves {
-        write_atomic(&dir.join("curves_runs.csv"), &curves_runs_csv(experiment, entries)?)?;
+        write_atomic(
+            &dir.join("curves_runs.csv"),
+            &curves_runs_csv(experiment, entries)?,
+        )?;
     }
     let env_steps: u64 = entries.iter().map(|e| e.record.total_steps).sum();
     let manifest = manifest_json(experiment, timing, total, env_steps, None);
@@ -399,7 +451,13 @@ pub fn manifest_json(
 ) -> String {
     let spec = experiment.spec();
     let commit = env!("SRL_GIT_COMMIT");
-    let per_s = |x: u64| if timing.wall_seconds > 0.0 { x as f64 / timing.wall_seconds } else { 0.0 };
+    let per_s = |x: u64| {
+        if timing.wall_seconds > 0.0 {
+            x as f64 / timing.wall_seconds
+        } else {
+            0.0
+        }
+    };
     let value = serde_json::json!({
         "srl_version": env!("CARGO_PKG_VERSION"),
         "git_commit": if commit.is_empty() { serde_json::Value::Null } else { commit.into() },
@@ -429,7 +487,9 @@ pub fn manifest_json(
 
 /// RFC 3339 UTC time of `t`, to the second.
 pub fn utc_timestamp(t: SystemTime) -> String {
-    let secs = t.duration_since(SystemTime::UNIX_EPOCH).map_or(0, |d| d.as_secs()) as i64;
+    let secs = t
+        .duration_since(SystemTime::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs()) as i64;
     let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
     // Civil date from days since 1970-01-01 (Howard Hinnant's algorithm).
     let z = days + 719_468;
@@ -477,13 +537,18 @@ fn progress_loop(
         let n = done.load(Ordering::Relaxed);
         if let Some(bar) = &bar {
             bar.set_position(n);
-            let s = steps.load(Ordering::Relaxed) as f64 / started.elapsed().as_secs_f64().max(1e-9);
+            let s =
+                steps.load(Ordering::Relaxed) as f64 / started.elapsed().as_secs_f64().max(1e-9);
             bar.set_message(format!("{:.1} M env steps/s", s / 1e6));
         } else if last_line.elapsed() >= Duration::from_secs(5) {
             last_line = Instant::now();
             let elapsed = started.elapsed().as_secs_f64();
             let rate = n as f64 / elapsed.max(1e-9);
-            let eta = if rate > 0.0 { (total - n) as f64 / rate } else { f64::INFINITY };
+            let eta = if rate > 0.0 {
+                (total - n) as f64 / rate
+            } else {
+                f64::INFINITY
+            };
             eprintln!("{n}/{total} runs, {rate:.1} runs/s, ETA {eta:.0} s");
         }
     }
@@ -500,7 +565,10 @@ mod tests {
     fn timestamps_are_rfc3339_utc() {
         let t = SystemTime::UNIX_EPOCH + Duration::from_secs(1_797_138_037);
         assert_eq!(utc_timestamp(t), "2026-12-13T05:00:37Z");
-        assert_eq!(utc_timestamp(SystemTime::UNIX_EPOCH), "1970-01-01T00:00:00Z");
+        assert_eq!(
+            utc_timestamp(SystemTime::UNIX_EPOCH),
+            "1970-01-01T00:00:00Z"
+        );
         let leap = SystemTime::UNIX_EPOCH + Duration::from_secs(951_782_400);
         assert_eq!(utc_timestamp(leap), "2000-02-29T00:00:00Z");
     }

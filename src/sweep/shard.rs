@@ -25,10 +25,20 @@ pub struct Shard {
 impl Shard {
     /// Parses `K/N`.
     pub fn parse(text: &str) -> Result<Shard> {
-        let bad = |why: &str| Error::Input(format!("--shard {text:?}: {why} (expected K/N with 0 <= K < N, e.g. 0/4)"));
+        let bad = |why: &str| {
+            Error::Input(format!(
+                "--shard {text:?}: {why} (expected K/N with 0 <= K < N, e.g. 0/4)"
+            ))
+        };
         let (k, n) = text.split_once('/').ok_or_else(|| bad("no '/'"))?;
-        let k: u64 = k.trim().parse().map_err(|_| bad("K is not a non-negative integer"))?;
-        let n: u64 = n.trim().parse().map_err(|_| bad("N is not a positive integer"))?;
+        let k: u64 = k
+            .trim()
+            .parse()
+            .map_err(|_| bad("K is not a non-negative integer"))?;
+        let n: u64 = n
+            .trim()
+            .parse()
+            .map_err(|_| bad("N is not a positive integer"))?;
         if n == 0 {
             return Err(bad("N must be at least 1"));
         }
@@ -69,7 +79,11 @@ impl Shard {
 
     /// Removes this shard's files (`--force`).
     pub fn remove_files(&self, out: &Path) -> Result<()> {
-        for p in [self.ledger_path(out), self.csv_path(out), self.manifest_path(out)] {
+        for p in [
+            self.ledger_path(out),
+            self.csv_path(out),
+            self.manifest_path(out),
+        ] {
             if let Err(e) = std::fs::remove_file(&p) {
                 if e.kind() != std::io::ErrorKind::NotFound {
                     return Err(Error::io(format!("removing {}", p.display()), e));
@@ -80,12 +94,24 @@ impl Shard {
     }
 
     /// Writes the completed shard's CSV and manifest.
-    pub fn finish(&self, out: &Path, experiment: &Experiment, ledger: &Path, timing: &Timing) -> Result<()> {
+    pub fn finish(
+        &self,
+        out: &Path,
+        experiment: &Experiment,
+        ledger: &Path,
+        timing: &Timing,
+    ) -> Result<()> {
         let entries = read_ledger(ledger)?.entries;
         let mine: Vec<&LedgerEntry> = entries.values().collect();
         write_atomic(&self.csv_path(out), &runs_csv(experiment, &mine)?)?;
         let steps = mine.iter().map(|e| e.record.total_steps).sum();
-        let manifest = manifest_json(experiment, timing, mine.len() as u64, steps, Some((self.k, self.n)));
+        let manifest = manifest_json(
+            experiment,
+            timing,
+            mine.len() as u64,
+            steps,
+            Some((self.k, self.n)),
+        );
         write_atomic(&self.manifest_path(out), manifest.as_bytes())
     }
 }
@@ -94,7 +120,10 @@ impl Shard {
 pub fn merge(dir: &Path) -> Result<()> {
     let spec_path = dir.join("spec.toml");
     if !spec_path.exists() {
-        return Err(Error::Input(format!("{}: no spec.toml; is this a sweep directory?", dir.display())));
+        return Err(Error::Input(format!(
+            "{}: no spec.toml; is this a sweep directory?",
+            dir.display()
+        )));
     }
     let spec = Spec::from_file(&spec_path, &Spec::ALL_SECTIONS)?;
     let experiment = Experiment::new(spec)?;
@@ -106,15 +135,28 @@ pub fn merge(dir: &Path) -> Result<()> {
     for entry in listing {
         let entry = entry.map_err(|e| Error::io(format!("listing {}", shards_dir.display()), e))?;
         let name = entry.file_name().to_string_lossy().to_string();
-        let Some(stem) = name.strip_prefix("shard-").and_then(|s| s.strip_suffix(".json")) else {
+        let Some(stem) = name
+            .strip_prefix("shard-")
+            .and_then(|s| s.strip_suffix(".json"))
+        else {
             continue;
         };
-        let Some((k, n)) = stem.split_once("-of-") else { continue };
-        let (Ok(k), Ok(n)) = (k.parse::<u64>(), n.parse::<u64>()) else { continue };
+        let Some((k, n)) = stem.split_once("-of-") else {
+            continue;
+        };
+        let (Ok(k), Ok(n)) = (k.parse::<u64>(), n.parse::<u64>()) else {
+            continue;
+        };
         let manifest: serde_json::Value = serde_json::from_str(
-            &std::fs::read_to_string(entry.path()).map_err(|e| Error::io(format!("reading {}", entry.path().display()), e))?,
+            &std::fs::read_to_string(entry.path())
+                .map_err(|e| Error::io(format!("reading {}", entry.path().display()), e))?,
         )
-        .map_err(|e| Error::Input(format!("{}: not a shard manifest: {e}", entry.path().display())))?;
+        .map_err(|e| {
+            Error::Input(format!(
+                "{}: not a shard manifest: {e}",
+                entry.path().display()
+            ))
+        })?;
         if manifest["spec_hash"].as_str() != Some(hash.as_str()) {
             return Err(Error::Input(format!(
                 "{}: this shard was run from a different spec (hash {} vs {hash} in spec.toml)",
@@ -125,7 +167,10 @@ pub fn merge(dir: &Path) -> Result<()> {
         found.entry(n).or_default().push(Shard { k, n });
     }
     if found.is_empty() {
-        return Err(Error::Input(format!("{}: no completed shards (shard-K-of-N.json) found", shards_dir.display())));
+        return Err(Error::Input(format!(
+            "{}: no completed shards (shard-K-of-N.json) found",
+            shards_dir.display()
+        )));
     }
     if found.len() > 1 {
         let splits: Vec<String> = found.keys().map(|n| format!("{n}")).collect();
@@ -183,7 +228,10 @@ pub fn merge(dir: &Path) -> Result<()> {
     };
     let entries: Vec<&LedgerEntry> = all.values().collect();
     finalize(dir, &experiment, &entries, &timing, false)?;
-    eprintln!("merged {n} shards: {total} runs into {}", dir.join("runs.csv").display());
+    eprintln!(
+        "merged {n} shards: {total} runs into {}",
+        dir.join("runs.csv").display()
+    );
     Ok(())
 }
 
