@@ -1,6 +1,13 @@
 //! Statistics (SPEC §6). Every function documents its formula and its reference, and is tested
-//! against values computed by an independent implementation (scipy, lifelines or by hand).
+//! against values computed by an independent implementation (scipy, lifelines or by hand; see
+//! `tests/stats_reference.rs` and `tests/stats_reference.py`).
 
+pub mod bootstrap;
+pub mod compare;
 pub mod descriptive;
+pub mod proportion;
+pub mod survival;
 
-pub use descriptive::{ConfidenceInterval, Estimate, mean, quantile, t_interval};
+pub use descriptive::{ConfidenceInterval, Estimate, mean, quantile, t_interval, variance};
+pub use proportion::wilson;
+pub use survival::{KaplanMeier, LogRank, TimeToEvent, log_rank};
