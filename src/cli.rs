@@ -41,6 +41,12 @@ pub enum Command {
         /// The sweep's output directory (holding shards/).
         dir: PathBuf,
     },
+    /// Recompute the report (summary.csv, comparisons.csv, report.md, report.json, figures/)
+    /// from a sweep directory's spec.toml, runs.csv and curves.csv.
+    Report {
+        /// The sweep's output directory.
+        dir: PathBuf,
+    },
     /// Print the LQ design for the spec's cart-pole and [lq] weights (defaults without a spec).
     Lq {
         /// Spec file ([cartpole] and [lq] are read).
@@ -169,10 +175,25 @@ fn run(cli: Cli) -> Result<()> {
         Command::Run(args) => crate::sweep::runner::run(&args),
         Command::Validate { spec } => crate::sweep::runner::validate(&spec),
         Command::Merge { dir } => crate::sweep::shard::merge(&dir),
+        Command::Report { dir } => report(&dir, false),
         Command::Lq { spec, json } => lq(spec.as_deref(), json),
         Command::Rollout(args) => rollout(&args),
         Command::Train(args) => train(&args),
     }
+}
+
+/// Writes the report of `dir` and says where it is (unless `quiet`).
+pub fn report(dir: &Path, quiet: bool) -> Result<()> {
+    let started = std::time::Instant::now();
+    crate::report::write_report(dir)?;
+    if !quiet {
+        eprintln!(
+            "report: {} ({:.2} s)",
+            dir.join("report.md").display(),
+            started.elapsed().as_secs_f64()
+        );
+    }
+    Ok(())
 }
 
 /// Reads only `sections` of an optional spec (defaults without one).

@@ -7,16 +7,27 @@ use srl::stats::compare::{holm, probability_of_improvement, seeds_for_power, wel
 use srl::stats::{KaplanMeier, TimeToEvent, log_rank, t_interval, wilson};
 
 fn reference() -> Value {
-    let path = format!("{}/tests/fixtures/stats_reference.json", env!("CARGO_MANIFEST_DIR"));
+    let path = format!(
+        "{}/tests/fixtures/stats_reference.json",
+        env!("CARGO_MANIFEST_DIR")
+    );
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
 
 fn floats(v: &Value) -> Vec<f64> {
-    v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect()
 }
 
 fn bools(v: &Value) -> Vec<bool> {
-    v.as_array().unwrap().iter().map(|x| x.as_bool().unwrap()).collect()
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_bool().unwrap())
+        .collect()
 }
 
 fn sample(times: &Value, events: &Value) -> Vec<TimeToEvent> {
@@ -28,7 +39,10 @@ fn sample(times: &Value, events: &Value) -> Vec<TimeToEvent> {
 }
 
 fn close(got: f64, want: f64, tol: f64, what: &str) {
-    assert!((got - want).abs() <= tol * want.abs().max(1.0), "{what}: got {got}, want {want}");
+    assert!(
+        (got - want).abs() <= tol * want.abs().max(1.0),
+        "{what}: got {got}, want {want}"
+    );
 }
 
 #[test]
@@ -36,8 +50,18 @@ fn wilson_matches_scipy() {
     for case in reference()["wilson"].as_array().unwrap() {
         let (k, n) = (case["k"].as_u64().unwrap(), case["n"].as_u64().unwrap());
         let ci = wilson(k, n, 0.95);
-        close(ci.lower_bound, case["lo"].as_f64().unwrap(), 1e-12, &format!("wilson lo {k}/{n}"));
-        close(ci.upper_bound, case["hi"].as_f64().unwrap(), 1e-12, &format!("wilson hi {k}/{n}"));
+        close(
+            ci.lower_bound,
+            case["lo"].as_f64().unwrap(),
+            1e-12,
+            &format!("wilson lo {k}/{n}"),
+        );
+        close(
+            ci.upper_bound,
+            case["hi"].as_f64().unwrap(),
+            1e-12,
+            &format!("wilson hi {k}/{n}"),
+        );
     }
 }
 
@@ -49,27 +73,62 @@ fn kaplan_meier_curve_bands_median_and_rmst_match_lifelines() {
         assert_eq!(km.times, times, "case {c}: times");
         let bands = km.log_log_bands(0.95);
         for (i, s) in floats(&case["survival"]).iter().enumerate() {
-            close(km.survival[i], *s, 1e-12, &format!("case {c}: S({})", times[i]));
-            close(bands[i].0, floats(&case["band_lo"])[i], 1e-9, &format!("case {c}: lower band at {}", times[i]));
-            close(bands[i].1, floats(&case["band_hi"])[i], 1e-9, &format!("case {c}: upper band at {}", times[i]));
+            close(
+                km.survival[i],
+                *s,
+                1e-12,
+                &format!("case {c}: S({})", times[i]),
+            );
+            close(
+                bands[i].0,
+                floats(&case["band_lo"])[i],
+                1e-9,
+                &format!("case {c}: lower band at {}", times[i]),
+            );
+            close(
+                bands[i].1,
+                floats(&case["band_hi"])[i],
+                1e-9,
+                &format!("case {c}: upper band at {}", times[i]),
+            );
         }
         assert_eq!(km.median(), case["median"].as_f64(), "case {c}: median");
         let (lo, hi) = km.median_interval(0.95);
         assert_eq!(lo, case["median_lo"].as_f64(), "case {c}: median lower");
         assert_eq!(hi, case["median_hi"].as_f64(), "case {c}: median upper");
         let tau = case["tau"].as_f64().unwrap();
-        close(km.restricted_mean(tau), case["rmst"].as_f64().unwrap(), 1e-12, &format!("case {c}: rmst"));
+        close(
+            km.restricted_mean(tau),
+            case["rmst"].as_f64().unwrap(),
+            1e-12,
+            &format!("case {c}: rmst"),
+        );
     }
 }
 
 #[test]
 fn log_rank_matches_lifelines() {
-    for (c, case) in reference()["logrank"].as_array().unwrap().iter().enumerate() {
+    for (c, case) in reference()["logrank"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .enumerate()
+    {
         let a = sample(&case["a"], &case["a_events"]);
         let b = sample(&case["b"], &case["b_events"]);
         let lr = log_rank(&a, &b);
-        close(lr.statistic, case["statistic"].as_f64().unwrap(), 1e-9, &format!("case {c}: chi2"));
-        close(lr.p_value, case["p"].as_f64().unwrap(), 1e-9, &format!("case {c}: p"));
+        close(
+            lr.statistic,
+            case["statistic"].as_f64().unwrap(),
+            1e-9,
+            &format!("case {c}: chi2"),
+        );
+        close(
+            lr.p_value,
+            case["p"].as_f64().unwrap(),
+            1e-9,
+            &format!("case {c}: p"),
+        );
     }
 }
 
@@ -78,26 +137,64 @@ fn welch_and_t_interval_match_scipy() {
     let r = reference();
     let w = &r["welch"];
     let t = welch_t_test(&floats(&w["a"]), &floats(&w["b"]));
-    close(t.statistic, w["statistic"].as_f64().unwrap(), 1e-10, "welch t");
+    close(
+        t.statistic,
+        w["statistic"].as_f64().unwrap(),
+        1e-10,
+        "welch t",
+    );
     close(t.df, w["df"].as_f64().unwrap(), 1e-10, "welch df");
     close(t.p_value, w["p"].as_f64().unwrap(), 1e-9, "welch p");
     let ti = &r["t_interval"];
     let e = t_interval(&floats(&ti["x"]), 0.95);
-    close(e.point_estimate, ti["mean"].as_f64().unwrap(), 1e-12, "mean");
-    close(e.confidence_interval.lower_bound, ti["lo"].as_f64().unwrap(), 1e-9, "t lo");
-    close(e.confidence_interval.upper_bound, ti["hi"].as_f64().unwrap(), 1e-9, "t hi");
+    close(
+        e.point_estimate,
+        ti["mean"].as_f64().unwrap(),
+        1e-12,
+        "mean",
+    );
+    close(
+        e.confidence_interval.lower_bound,
+        ti["lo"].as_f64().unwrap(),
+        1e-9,
+        "t lo",
+    );
+    close(
+        e.confidence_interval.upper_bound,
+        ti["hi"].as_f64().unwrap(),
+        1e-9,
+        "t hi",
+    );
 }
 
 #[test]
 fn probability_of_improvement_matches_mann_whitney() {
-    for (c, case) in reference()["prob_improvement"].as_array().unwrap().iter().enumerate() {
+    for (c, case) in reference()["prob_improvement"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .enumerate()
+    {
         let (a, b) = if case["censored_at"].is_null() {
-            let obs = |v: &Value| floats(v).into_iter().map(TimeToEvent::event).collect::<Vec<_>>();
+            let obs = |v: &Value| {
+                floats(v)
+                    .into_iter()
+                    .map(TimeToEvent::event)
+                    .collect::<Vec<_>>()
+            };
             (obs(&case["a"]), obs(&case["b"]))
         } else {
-            (sample(&case["a"], &case["a_events"]), sample(&case["b"], &case["b_events"]))
+            (
+                sample(&case["a"], &case["a_events"]),
+                sample(&case["b"], &case["b_events"]),
+            )
         };
-        close(probability_of_improvement(&a, &b), case["p"].as_f64().unwrap(), 1e-12, &format!("case {c}"));
+        close(
+            probability_of_improvement(&a, &b),
+            case["p"].as_f64().unwrap(),
+            1e-12,
+            &format!("case {c}"),
+        );
     }
 }
 
@@ -117,8 +214,18 @@ fn percentile_and_bca_intervals_match_scipy() {
     let data = floats(&bs["data"]);
     let mut reps = floats(&bs["replicates"]);
     let (lo, hi) = percentile_interval(&mut reps.clone(), 0.95);
-    close(lo, bs["percentile_lo"].as_f64().unwrap(), 1e-12, "percentile lo");
-    close(hi, bs["percentile_hi"].as_f64().unwrap(), 1e-12, "percentile hi");
+    close(
+        lo,
+        bs["percentile_lo"].as_f64().unwrap(),
+        1e-12,
+        "percentile lo",
+    );
+    close(
+        hi,
+        bs["percentile_hi"].as_f64().unwrap(),
+        1e-12,
+        "percentile hi",
+    );
     let n = data.len() as f64;
     let total: f64 = data.iter().sum();
     let jackknife: Vec<f64> = data.iter().map(|x| (total - x) / (n - 1.0)).collect();
@@ -142,6 +249,12 @@ fn holm_matches_the_hand_computation() {
 #[test]
 fn power_approximation_matches_the_formula() {
     let p = &reference()["power"];
-    let n = seeds_for_power(p["delta"].as_f64().unwrap(), p["var_a"].as_f64().unwrap(), p["var_b"].as_f64().unwrap(), 0.05, 0.8);
+    let n = seeds_for_power(
+        p["delta"].as_f64().unwrap(),
+        p["var_a"].as_f64().unwrap(),
+        p["var_b"].as_f64().unwrap(),
+        0.05,
+        0.8,
+    );
     assert_eq!(n, p["n"].as_u64());
 }

@@ -30,3 +30,11 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         Error::io(format!("writing {}", path.display()), e)
     })
 }
+
+pub mod analysis;
+pub mod build;
+pub mod data;
+pub mod figures;
+pub mod markdown;
+pub mod render;
+pub use build::write_report;

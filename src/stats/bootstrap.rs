@@ -43,7 +43,12 @@ pub fn percentile_interval(replicates: &mut [f64], confidence: f64) -> (f64, f64
 /// z₀ = Φ⁻¹((#{θ* < θ̂} + #{θ* ≤ θ̂}) / 2B) (ties count half), a = Σ(θ̄₍.₎ − θ₍ᵢ₎)³ / (6·(Σ(θ̄₍.₎ − θ₍ᵢ₎)²)^{3/2}),
 /// α₁,₂ = Φ(z₀ + (z₀ + z_{α})/(1 − a·(z₀ + z_{α}))), then the α₁ and α₂ percentiles of θ*.
 /// Returns NaNs when the bias correction is infinite (θ̂ outside the replicates' range).
-pub fn bca_interval(theta_hat: f64, replicates: &mut [f64], jackknife: &[f64], confidence: f64) -> (f64, f64) {
+pub fn bca_interval(
+    theta_hat: f64,
+    replicates: &mut [f64],
+    jackknife: &[f64],
+    confidence: f64,
+) -> (f64, f64) {
     replicates.sort_by(f64::total_cmp);
     let b = replicates.len() as f64;
     let below = replicates.partition_point(|&x| x < theta_hat) as f64;
@@ -61,7 +66,11 @@ pub fn bca_interval(theta_hat: f64, replicates: &mut [f64], jackknife: &[f64], c
         num += d * d * d;
         den += d * d;
     }
-    let a = if den > 0.0 { num / (6.0 * den.powf(1.5)) } else { 0.0 };
+    let a = if den > 0.0 {
+        num / (6.0 * den.powf(1.5))
+    } else {
+        0.0
+    };
     let tail = (1.0 - confidence) / 2.0;
     let adjust = |alpha: f64| {
         let z = normal.inverse_cdf(alpha);

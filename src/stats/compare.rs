@@ -29,11 +29,24 @@ pub fn probability_of_improvement(x: &[TimeToEvent], y: &[TimeToEvent]) -> f64 {
     if x.is_empty() || y.is_empty() {
         return f64::NAN;
     }
-    let last_event = x.iter().chain(y).filter(|o| o.observed).map(|o| o.time).fold(f64::NEG_INFINITY, f64::max);
-    let first_censored = x.iter().chain(y).filter(|o| !o.observed).map(|o| o.time).fold(f64::INFINITY, f64::min);
+    let last_event = x
+        .iter()
+        .chain(y)
+        .filter(|o| o.observed)
+        .map(|o| o.time)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let first_censored = x
+        .iter()
+        .chain(y)
+        .filter(|o| !o.observed)
+        .map(|o| o.time)
+        .fold(f64::INFINITY, f64::min);
     let total = (x.len() * y.len()) as f64;
     if first_censored < last_event {
-        let sum: f64 = x.iter().map(|a| y.iter().map(|b| gehan_score(a, b)).sum::<f64>()).sum();
+        let sum: f64 = x
+            .iter()
+            .map(|a| y.iter().map(|b| gehan_score(a, b)).sum::<f64>())
+            .sum();
         return sum / total;
     }
     // Censored values are all ≥ every event: rank them together above every event.
@@ -71,7 +84,7 @@ pub fn welch_t_test(a: &[f64], b: &[f64]) -> TTest {
     let df = se2 * se2 / (va * va / (na - 1.0) + vb * vb / (nb - 1.0));
     let p_value = if statistic.is_finite() && df.is_finite() && df > 0.0 {
         let t = StudentsT::new(0.0, 1.0, df).expect("positive degrees of freedom");
-        2.0 * (1.0 - t.cdf(statistic.abs()))
+        2.0 * t.sf(statistic.abs())
     } else if se2 == 0.0 && mean(a) == mean(b) {
         1.0
     } else {
@@ -87,7 +100,9 @@ pub fn welch_t_test(a: &[f64], b: &[f64]) -> TTest {
 /// Holm's step-down adjustment of a family of p-values (same order as given; NaN stays NaN and
 /// is not counted in the family).
 pub fn holm(p_values: &[f64]) -> Vec<f64> {
-    let mut order: Vec<usize> = (0..p_values.len()).filter(|&i| !p_values[i].is_nan()).collect();
+    let mut order: Vec<usize> = (0..p_values.len())
+        .filter(|&i| !p_values[i].is_nan())
+        .collect();
     order.sort_by(|&i, &j| p_values[i].total_cmp(&p_values[j]).then(i.cmp(&j)));
     let m = order.len();
     let mut adjusted = vec![f64::NAN; p_values.len()];

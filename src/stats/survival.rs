@@ -92,7 +92,11 @@ impl KaplanMeier {
             let d_f = d as f64;
             s *= 1.0 - d_f / n_f;
             if d > 0 {
-                g += if d < at_risk { d_f / (n_f * (n_f - d_f)) } else { f64::INFINITY };
+                g += if d < at_risk {
+                    d_f / (n_f * (n_f - d_f))
+                } else {
+                    f64::INFINITY
+                };
             }
             km.times.push(t);
             km.at_risk.push(at_risk);
@@ -227,6 +231,8 @@ pub fn log_rank(a: &[TimeToEvent], b: &[TimeToEvent]) -> LogRank {
         };
     }
     let statistic = observed_minus_expected * observed_minus_expected / variance;
-    let p_value = 1.0 - ChiSquared::new(1.0).expect("one degree of freedom").cdf(statistic);
+    let p_value = ChiSquared::new(1.0)
+        .expect("one degree of freedom")
+        .sf(statistic);
     LogRank { statistic, p_value }
 }

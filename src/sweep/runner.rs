@@ -379,6 +379,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
                 &timing,
                 args.save_curves,
             )?;
+            crate::cli::report(&dir, args.quiet)?;
             if !args.quiet {
                 eprintln!(
                     "{} runs ({} now) in {:.2} s wall with {jobs} jobs; results in {}",

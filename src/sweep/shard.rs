@@ -232,7 +232,7 @@ pub fn merge(dir: &Path) -> Result<()> {
         "merged {n} shards: {total} runs into {}",
         dir.join("runs.csv").display()
     );
-    Ok(())
+    crate::cli::report(dir, false)
 }
 
 #[cfg(test)]

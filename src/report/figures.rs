@@ -1,0 +1,526 @@
+//! SVG figures (plotters). Every figure has a title, labelled axes with units and a legend, and
+//! is rendered to a string first and written atomically. Text sizes are estimated without font
+//! files, so the bytes are the same on every machine.
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use crate::error::{Error, Result};
+
+use super::write_atomic;
+
+/// The palette (Tableau 10), in series order.
+pub const PALETTE: [RGBColor; 8] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+];
+
+const SIZE: (u32, u32) = (900, 540);
+
+/// A tick label: integers without decimals, others with up to three significant decimals.
+fn tick(v: f64) -> String {
+    if v == v.round() {
+        format!("{v:.0}")
+    } else if v.abs() >= 10.0 {
+        format!("{v:.1}")
+    } else {
+        let s = format!("{v:.3}");
+        s.trim_end_matches('0').to_string()
+    }
+}
+const FONT: &str = "sans-serif";
+
+fn fail<E: std::fmt::Display>(what: &str) -> impl FnOnce(E) -> Error + '_ {
+    move |e| Error::Failed(format!("drawing {what}: {e}"))
+}
+
+fn render(
+    path: &std::path::Path,
+    draw: impl FnOnce(&DrawingArea<SVGBackend<'_>, Shift>) -> Result<()>,
+) -> Result<()> {
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
+        root.fill(&WHITE).map_err(fail("the background"))?;
+        draw(&root)?;
+        root.present().map_err(fail("the figure"))?;
+    }
+    write_atomic(path, svg.as_bytes())
+}
+
+/// One line with a band: points (x, centre, lower, upper).
+pub struct BandSeries {
+    /// Legend label.
+    pub label: String,
+    /// Points in x order.
+    pub points: Vec<(f64, f64, f64, f64)>,
+}
+
+fn bounds(series: &[BandSeries], log_y: bool) -> (f64, f64, f64, f64) {
+    let (mut x0, mut x1, mut y0, mut y1) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
+    for s in series {
+        for &(x, c, lo, hi) in &s.points {
+            x0 = x0.min(x);
+            x1 = x1.max(x);
+            for v in [c, lo, hi] {
+                if v.is_finite() && (!log_y || v > 0.0) {
+                    y0 = y0.min(v);
+                    y1 = y1.max(v);
+                }
+            }
+        }
+    }
+    if !x0.is_finite() {
+        return (0.0, 1.0, 0.0, 1.0);
+    }
+    if x1 <= x0 {
+        x1 = x0 + 1.0;
+    }
+    if log_y {
+        (x0, x1, (y0 * 0.8).max(1e-3), (y1 * 1.25).max(y0 * 2.0))
+    } else {
+        let pad = ((y1 - y0) * 0.05).max(1e-9);
+        ((x0), x1, (y0 - pad).min(0.0f64.max(y0 - pad)), y1 + pad)
+    }
+}
+
+/// Lines with 95% bands, e.g. learning curves (paper Fig. 3/4, 6/7).
+pub fn band_chart(
+    path: &std::path::Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[BandSeries],
+    log_y: bool,
+) -> Result<()> {
+    render(path, |root| {
+        let (x0, x1, y0, y1) = bounds(series, log_y);
+        let mut builder = ChartBuilder::on(root);
+        builder
+            .caption(title, (FONT, 22))
+            .margin(16)
+            .x_label_area_size(48)
+            .y_label_area_size(70);
+        macro_rules! draw_with {
+            ($chart:expr) => {{
+                let mut chart = $chart;
+                chart
+                    .configure_mesh()
+                    .x_desc(x_label)
+                    .y_desc(y_label)
+                    .label_style((FONT, 14))
+                    .x_label_formatter(&|x| tick(*x))
+                    .y_labels(12)
+                    .y_label_formatter(&|y| tick(*y))
+                    .draw()
+                    .map_err(fail("the axes"))?;
+                for (i, s) in series.iter().enumerate() {
+                    let color = PALETTE[i % PALETTE.len()];
+                    let clamp = |v: f64| if log_y { v.max(y0) } else { v };
+                    let band: Vec<(f64, f64)> = s
+                        .points
+                        .iter()
+                        .filter(|p| p.2.is_finite() && p.3.is_finite())
+                        .map(|p| (p.0, clamp(p.3)))
+                        .chain(
+                            s.points
+                                .iter()
+                                .rev()
+                                .filter(|p| p.2.is_finite() && p.3.is_finite())
+                                .map(|p| (p.0, clamp(p.2))),
+                        )
+                        .collect();
+                    if band.len() >= 3 {
+                        chart
+                            .draw_series(std::iter::once(Polygon::new(
+                                band,
+                                color.mix(0.22).filled(),
+                            )))
+                            .map_err(fail("a band"))?;
+                    }
+                    chart
+                        .draw_series(LineSeries::new(
+                            s.points
+                                .iter()
+                                .filter(|p| p.1.is_finite())
+                                .map(|p| (p.0, clamp(p.1))),
+                            color.stroke_width(2),
+                        ))
+                        .map_err(fail("a line"))?
+                        .label(s.label.clone())
+                        .legend(move |(x, y)| {
+                            PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(3))
+                        });
+                }
+                chart
+                    .configure_series_labels()
+                    .position(SeriesLabelPosition::UpperRight)
+                    .label_font((FONT, 14))
+                    .background_style(WHITE.mix(0.85))
+                    .border_style(BLACK)
+                    .draw()
+                    .map_err(fail("the legend"))?;
+            }};
+        }
+        if log_y {
+            draw_with!(
+                builder
+                    .build_cartesian_2d(x0..x1, (y0..y1).log_scale())
+                    .map_err(fail("the chart"))?
+            );
+        } else {
+            draw_with!(
+                builder
+                    .build_cartesian_2d(x0..x1, y0..y1)
+                    .map_err(fail("the chart"))?
+            );
+        }
+        Ok(())
+    })
+}
+
+/// Turns a Kaplan–Meier curve (time, S, lower, upper) into the step function of
+/// "fraction with the event by t" = 1 − S and its band, from 0 to `horizon`.
+pub fn km_steps(curve: &[(f64, f64, f64, f64)], horizon: f64) -> Vec<(f64, f64, f64, f64)> {
+    let mut points = vec![(0.0, 0.0, 0.0, 0.0)];
+    let mut last = (0.0, 0.0, 0.0);
+    for &(t, s, lo, hi) in curve {
+        if t > horizon {
+            break;
+        }
+        points.push((t, last.0, last.1, last.2));
+        last = (1.0 - s, 1.0 - hi, 1.0 - lo);
+        points.push((t, last.0, last.1, last.2));
+    }
+    points.push((horizon, last.0, last.1, last.2));
+    points
+}
+
+/// One cell's distribution for [`distribution_chart`].
+pub struct Distribution {
+    /// Legend / axis label.
+    pub label: String,
+    /// Observed values, sorted.
+    pub observed: Vec<f64>,
+    /// Runs censored (never observed within the horizon).
+    pub censored: u64,
+}
+
+/// Box plots (quartiles, median, 5th–95th percentile whiskers) of the observed values per cell,
+/// with the number censored written above each box.
+pub fn distribution_chart(
+    path: &std::path::Path,
+    title: &str,
+    y_label: &str,
+    horizon: f64,
+    cells: &[Distribution],
+) -> Result<()> {
+    use crate::stats::quantile;
+    render(path, |root| {
+        let n = cells.len().max(1);
+        let mut chart = ChartBuilder::on(root)
+            .caption(title, (FONT, 22))
+            .margin(16)
+            .x_label_area_size(60)
+            .y_label_area_size(70)
+            .build_cartesian_2d((0..n - 1).into_segmented(), 0f64..horizon * 1.1)
+            .map_err(fail("the chart"))?;
+        chart
+            .configure_mesh()
+            .disable_x_mesh()
+            .x_desc("cell (see the table of cells in report.md)")
+            .y_desc(y_label)
+            .label_style((FONT, 13))
+            .y_label_formatter(&|y| tick(*y))
+            .x_labels(n)
+            .x_label_formatter(&|v| match v {
+                SegmentValue::CenterOf(i) => {
+                    cells.get(*i).map_or(String::new(), |c| c.label.clone())
+                }
+                _ => String::new(),
+            })
+            .draw()
+            .map_err(fail("the axes"))?;
+        for (i, c) in cells.iter().enumerate() {
+            let color = PALETTE[i % PALETTE.len()];
+            let total = c.observed.len() as u64 + c.censored;
+            let note = format!("{}/{} cens.", c.censored, total);
+            chart
+                .draw_series(std::iter::once(Text::new(
+                    note,
+                    (SegmentValue::CenterOf(i), horizon * 1.07),
+                    TextStyle::from((FONT, 11).into_font()).pos(
+                        plotters::style::text_anchor::Pos::new(
+                            plotters::style::text_anchor::HPos::Center,
+                            plotters::style::text_anchor::VPos::Center,
+                        ),
+                    ),
+                )))
+                .map_err(fail("a note"))?;
+            if c.observed.is_empty() {
+                continue;
+            }
+            let q = |p: f64| quantile(&c.observed, p);
+            let (w0, q1, med, q3, w1) = (q(0.05), q(0.25), q(0.5), q(0.75), q(0.95));
+            let left = SegmentValue::Exact(i);
+            let right = SegmentValue::Exact(i + 1);
+            chart
+                .draw_series(std::iter::once(Rectangle::new(
+                    [(left, q1), (right, q3)],
+                    color.mix(0.35).filled(),
+                )))
+                .map_err(fail("a box"))?;
+            chart
+                .draw_series([
+                    PathElement::new(
+                        vec![
+                            (SegmentValue::Exact(i), med),
+                            (SegmentValue::Exact(i + 1), med),
+                        ],
+                        BLACK.stroke_width(3),
+                    ),
+                    PathElement::new(
+                        vec![
+                            (SegmentValue::CenterOf(i), w0),
+                            (SegmentValue::CenterOf(i), q1),
+                        ],
+                        color.stroke_width(2),
+                    ),
+                    PathElement::new(
+                        vec![
+                            (SegmentValue::CenterOf(i), q3),
+                            (SegmentValue::CenterOf(i), w1),
+                        ],
+                        color.stroke_width(2),
+                    ),
+                ])
+                .map_err(fail("whiskers"))?;
+        }
+        // A legend explaining the glyphs.
+        chart
+            .draw_series(std::iter::once(PathElement::new(
+                vec![(SegmentValue::Exact(0), 0.0), (SegmentValue::Exact(0), 0.0)],
+                BLACK.stroke_width(3),
+            )))
+            .map_err(fail("the legend"))?
+            .label("median (box: quartiles, whiskers: 5th-95th percentile of converged runs)")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], BLACK.stroke_width(3)));
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::LowerRight)
+            .label_font((FONT, 13))
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()
+            .map_err(fail("the legend"))?;
+        Ok(())
+    })
+}
+
+/// A heat map of `values[y][x]` (NaN = undefined, drawn grey with `undefined_text`).
+#[allow(clippy::too_many_arguments)]
+pub fn heat_map(
+    path: &std::path::Path,
+    title: &str,
+    x_name: &str,
+    x_labels: &[String],
+    y_name: &str,
+    y_labels: &[String],
+    values: &[Vec<f64>],
+    value_name: &str,
+    undefined_text: &str,
+) -> Result<()> {
+    render(path, |root| {
+        let (nx, ny) = (x_labels.len().max(1), y_labels.len().max(1));
+        let finite: Vec<f64> = values
+            .iter()
+            .flatten()
+            .copied()
+            .filter(|v| v.is_finite())
+            .collect();
+        let lo = finite.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = finite.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let (chart_area, legend_area) = root.split_horizontally(SIZE.0 - 170);
+        let mut chart = ChartBuilder::on(&chart_area)
+            .caption(title, (FONT, 22))
+            .margin(16)
+            .x_label_area_size(48)
+            .y_label_area_size(90)
+            .build_cartesian_2d((0..nx - 1).into_segmented(), (0..ny - 1).into_segmented())
+            .map_err(fail("the chart"))?;
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc(x_name)
+            .y_desc(y_name)
+            .label_style((FONT, 14))
+            .x_labels(nx)
+            .y_labels(ny)
+            .x_label_formatter(&|v| match v {
+                SegmentValue::CenterOf(i) => x_labels.get(*i).cloned().unwrap_or_default(),
+                _ => String::new(),
+            })
+            .y_label_formatter(&|v| match v {
+                SegmentValue::CenterOf(i) => y_labels.get(*i).cloned().unwrap_or_default(),
+                _ => String::new(),
+            })
+            .draw()
+            .map_err(fail("the axes"))?;
+        let shade = |v: f64| {
+            if !v.is_finite() {
+                return RGBColor(200, 200, 200);
+            }
+            let t = if hi > lo { (v - lo) / (hi - lo) } else { 0.5 };
+            // Light yellow (low) to dark blue (high).
+            let mix = |a: f64, b: f64| (a + (b - a) * t).round() as u8;
+            RGBColor(mix(255.0, 8.0), mix(247.0, 48.0), mix(188.0, 107.0))
+        };
+        for (j, row) in values.iter().enumerate() {
+            for (i, &v) in row.iter().enumerate() {
+                chart
+                    .draw_series(std::iter::once(Rectangle::new(
+                        [
+                            (SegmentValue::Exact(i), SegmentValue::Exact(j)),
+                            (SegmentValue::Exact(i + 1), SegmentValue::Exact(j + 1)),
+                        ],
+                        shade(v).filled(),
+                    )))
+                    .map_err(fail("a cell"))?;
+                let text = if v.is_finite() {
+                    format!("{v}")
+                } else {
+                    undefined_text.to_string()
+                };
+                let t = if hi > lo && v.is_finite() {
+                    (v - lo) / (hi - lo)
+                } else {
+                    0.0
+                };
+                let color = if t > 0.55 { WHITE } else { BLACK };
+                chart
+                    .draw_series(std::iter::once(Text::new(
+                        text,
+                        (SegmentValue::CenterOf(i), SegmentValue::CenterOf(j)),
+                        (FONT, 16).into_font().color(&color),
+                    )))
+                    .map_err(fail("a label"))?;
+            }
+        }
+        // Colour scale.
+        let legend = legend_area.margin(70, 60, 10, 40);
+        let (_, h) = legend.dim_in_pixel();
+        for k in 0..h {
+            let v = hi - (hi - lo) * f64::from(k) / f64::from(h.max(1));
+            legend
+                .draw(&Rectangle::new(
+                    [(0, k as i32), (24, k as i32 + 1)],
+                    shade(v).filled(),
+                ))
+                .map_err(fail("the scale"))?;
+        }
+        let label = |s: String, y: i32| legend.draw(&Text::new(s, (30, y), (FONT, 13).into_font()));
+        label(format!("{hi}"), 0).map_err(fail("the scale"))?;
+        label(format!("{lo}"), h as i32 - 12).map_err(fail("the scale"))?;
+        label(value_name.to_string(), h as i32 / 2).map_err(fail("the scale"))?;
+        Ok(())
+    })
+}
+
+/// A plain line chart (no bands): the impulse responses of Fig. 8 and 9.
+/// `reference_lines` are dashed horizontal lines; only those with a non-empty label get a legend
+/// entry.
+pub fn line_chart(
+    path: &std::path::Path,
+    title: &str,
+    axes: (&str, &str),
+    series: &[(String, Vec<(f64, f64)>)],
+    reference_lines: &[(f64, &str)],
+    legend: SeriesLabelPosition,
+) -> Result<()> {
+    let (x_label, y_label) = axes;
+    render(path, |root| {
+        let (mut y0, mut y1, mut x1) = (f64::INFINITY, f64::NEG_INFINITY, 1.0f64);
+        for (_, pts) in series {
+            for &(x, y) in pts {
+                if y.is_finite() {
+                    y0 = y0.min(y);
+                    y1 = y1.max(y);
+                }
+                x1 = x1.max(x);
+            }
+        }
+        for &(y, _) in reference_lines {
+            y0 = y0.min(y);
+            y1 = y1.max(y);
+        }
+        if !y0.is_finite() {
+            (y0, y1) = (-1.0, 1.0);
+        }
+        let pad = ((y1 - y0) * 0.06).max(1e-6);
+        let mut chart = ChartBuilder::on(root)
+            .caption(title, (FONT, 22))
+            .margin(16)
+            .x_label_area_size(48)
+            .y_label_area_size(70)
+            .build_cartesian_2d(0f64..x1, (y0 - pad)..(y1 + pad))
+            .map_err(fail("the chart"))?;
+        chart
+            .configure_mesh()
+            .x_desc(x_label)
+            .y_desc(y_label)
+            .label_style((FONT, 14))
+            .x_label_formatter(&|x| tick(*x))
+            .y_label_formatter(&|y| tick(*y))
+            .draw()
+            .map_err(fail("the axes"))?;
+        for &(y, label) in reference_lines {
+            let grey = RGBColor(120, 120, 120);
+            let drawn = chart
+                .draw_series(DashedLineSeries::new(
+                    vec![(0.0, y), (x1, y)],
+                    6,
+                    4,
+                    grey.stroke_width(1),
+                ))
+                .map_err(fail("a reference line"))?;
+            if !label.is_empty() {
+                drawn.label(label).legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 24, y)], grey.stroke_width(1))
+                });
+            }
+        }
+        for (i, (label, pts)) in series.iter().enumerate() {
+            let color = PALETTE[i % PALETTE.len()];
+            chart
+                .draw_series(LineSeries::new(
+                    pts.iter().copied().filter(|p| p.1.is_finite()),
+                    color.stroke_width(2),
+                ))
+                .map_err(fail("a line"))?
+                .label(label.clone())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(3))
+                });
+        }
+        chart
+            .configure_series_labels()
+            .position(legend)
+            .label_font((FONT, 14))
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()
+            .map_err(fail("the legend"))?;
+        Ok(())
+    })
+}
