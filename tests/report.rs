@@ -1,0 +1,226 @@
+//! Reports through the real binary: the files a sweep ends with, their columns, and
+//! byte-identical output for the same runs whatever jobs, shards or reruns.
+
+use std::path::{Path, PathBuf};
+
+use assert_cmd::Command;
+use predicates::prelude::*;
+
+fn srl() -> Command {
+    Command::cargo_bin("srl-sweep").expect("binary built")
+}
+
+fn repo(path: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(path)
+}
+
+const REPORT_FILES: [&str; 4] = ["summary.csv", "comparisons.csv", "report.md", "report.json"];
+
+fn report_bytes(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut files: Vec<(String, Vec<u8>)> = REPORT_FILES
+        .iter()
+        .map(|f| (f.to_string(), std::fs::read(dir.join(f)).unwrap()))
+        .collect();
+    let mut figures: Vec<PathBuf> = std::fs::read_dir(dir.join("figures"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    figures.sort();
+    for f in figures {
+        files.push((
+            f.file_name().unwrap().to_string_lossy().to_string(),
+            std::fs::read(&f).unwrap(),
+        ));
+    }
+    files
+}
+
+fn sweep(out: &Path, extra: &[&str]) {
+    srl()
+        .arg("run")
+        .arg(repo("sweeps/smoke.toml"))
+        .arg("--out")
+        .arg(out)
+        .arg("--quiet")
+        .args(extra)
+        .assert()
+        .success();
+}
+
+#[test]
+fn a_sweep_ends_with_its_report_and_the_columns_are_there() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("r");
+    sweep(&out, &[]);
+    let summary = std::fs::read_to_string(out.join("summary.csv")).unwrap();
+    let header = summary.lines().next().unwrap();
+    for column in [
+        "cell_id",
+        "epsilon",
+        "supervisor_fraction",
+        "waypoints",
+        "n",
+        "n_converged",
+        "converged_fraction",
+        "converged_fraction_lo",
+        "converged_fraction_hi",
+        "km_median",
+        "km_median_lo",
+        "km_median_hi",
+        "rmst",
+        "rmst_lo",
+        "rmst_hi",
+        "ert",
+        "mean_observed",
+        "e_find_km_median",
+        "e_find_rmst",
+    ] {
+        assert!(
+            header.split(',').any(|c| c == column),
+            "summary.csv lacks {column}"
+        );
+    }
+    assert_eq!(summary.lines().count(), 3);
+    let comparisons = std::fs::read_to_string(out.join("comparisons.csv")).unwrap();
+    let header = comparisons.lines().next().unwrap();
+    for column in [
+        "delta_median",
+        "delta_median_lo",
+        "delta_median_hi",
+        "delta_rmst",
+        "delta_rmst_lo",
+        "delta_rmst_hi",
+        "prob_improvement",
+        "prob_improvement_lo",
+        "prob_improvement_hi",
+        "logrank_p",
+        "welch_p",
+        "p_holm",
+        "seeds_for_80pct_power",
+    ] {
+        assert!(
+            header.split(',').any(|c| c == column),
+            "comparisons.csv lacks {column}"
+        );
+    }
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    for section in [
+        "## What was run",
+        "## Findings",
+        "Paper vs here",
+        "## Cells",
+        "## Figures",
+        "## Methods",
+        "A/A check",
+    ] {
+        assert!(md.contains(section), "report.md lacks {section}");
+    }
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    assert_eq!(json["bootstrap"]["resamples"], 10_000);
+    assert!(json["bootstrap"]["seed"].is_u64());
+    assert_eq!(
+        json["cells"][0]["metrics"]["e_conv"]["km_median"]["interval"],
+        "Brookmeyer-Crowley, log-log pointwise bands"
+    );
+    assert!(
+        json["comparisons"][0]["delta_rmst"]["interval"]
+            .as_str()
+            .unwrap()
+            .contains("BCa")
+    );
+    assert!(json["aa_check"]["splits"].is_u64());
+    // Every figure the markdown shows exists and has a title and axis labels.
+    for line in md.lines().filter(|l| l.starts_with("![")) {
+        let file = &line[line.find("(figures/").unwrap() + 1..line.len() - 1];
+        let svg = std::fs::read_to_string(out.join(file)).unwrap();
+        assert!(svg.starts_with("<svg"), "{file}");
+        assert!(
+            svg.matches("<text").count() >= 5,
+            "{file} has too little text"
+        );
+    }
+    assert!(out.join("figures/km_e_conv_cell1.svg").exists());
+    assert!(out.join("figures/learning_curve_steps_cell1.svg").exists());
+}
+
+#[test]
+fn reports_are_byte_identical_across_jobs_reruns_and_shards() {
+    let dir = tempfile::tempdir().unwrap();
+    let one = dir.path().join("one");
+    let two = dir.path().join("two");
+    let sharded = dir.path().join("sharded");
+    sweep(&one, &["--jobs", "1"]);
+    sweep(&two, &["--jobs", "2"]);
+    let reference = report_bytes(&one);
+    assert_eq!(reference, report_bytes(&two));
+    srl()
+        .arg("report")
+        .arg(&one)
+        .assert()
+        .success()
+        .stderr(predicate::str::contains("report.md"));
+    assert_eq!(reference, report_bytes(&one));
+    for k in 0..2 {
+        sweep(&sharded, &["--shard", &format!("{k}/2")]);
+    }
+    srl().arg("merge").arg(&sharded).assert().success();
+    assert_eq!(reference, report_bytes(&sharded));
+}
+
+#[test]
+fn report_refuses_a_directory_without_a_sweep() {
+    let dir = tempfile::tempdir().unwrap();
+    srl()
+        .arg("report")
+        .arg(dir.path())
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("no spec.toml"));
+    let out = dir.path().join("r");
+    sweep(&out, &[]);
+    std::fs::write(out.join("runs.csv"), "run_id,cell_id\n0,zero\n").unwrap();
+    srl()
+        .arg("report")
+        .arg(&out)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("runs.csv"));
+}
+
+#[test]
+fn cartpole_reports_have_the_impulse_figures() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = dir.path().join("cp.toml");
+    std::fs::write(&spec, "name = \"cp\"\ntask = \"cartpole-balance\"\nseed = 1\nreplicates = 6\nepisodes = 200\n[sweep]\nsupervisor_fraction = [0.0, 1.0]\n[cartpole]\neval_every = 50\n[report]\nbootstrap_resamples = 1000\naa_splits = 50\n").unwrap();
+    let out = dir.path().join("out");
+    srl()
+        .arg("run")
+        .arg(&spec)
+        .arg("--out")
+        .arg(&out)
+        .arg("--quiet")
+        .assert()
+        .success();
+    for f in [
+        "impulse_theta.svg",
+        "impulse_force.svg",
+        "learning_curve_steps_upright_cell1.svg",
+        "learning_curve_longest_upright_cell1.svg",
+    ] {
+        assert!(out.join("figures").join(f).exists(), "{f}");
+    }
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    // The clamped LQ's recovery is the reference 73 / 52 steps.
+    assert!(
+        md.contains("| LQ clamped to ±10 N | 250 (\"limited\" LQ) | 73 | 52 |"),
+        "{md}"
+    );
+    let runs = std::fs::read_to_string(out.join("runs.csv")).unwrap();
+    assert!(
+        runs.lines()
+            .next()
+            .unwrap()
+            .contains("recovery_2deg,recovery_5deg,perturbation_failed")
+    );
+}
