@@ -464,3 +464,41 @@ fn bad_command_lines_exit_2() {
         .code(2);
     assert!(!dir.path().join("s").exists());
 }
+
+#[test]
+fn save_curves_writes_every_runs_curve_in_long_format() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("c");
+    run_sweep(&repo("sweeps/smoke.toml"), &out, &["--save-curves"]);
+    let text = String::from_utf8(read(&out.join("curves_runs.csv"))).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("run_id,cell_id,replicate,metric,block,episode_first,episode_last,value"));
+    // 40 runs × 60 episodes (60 ≤ curve_points, so one episode per block).
+    assert_eq!(lines.count(), 40 * 60);
+    // The per-cell curve is the mean of the runs' curves: check block 0 of cell 0.
+    let first: Vec<f64> = text
+        .lines()
+        .skip(1)
+        .filter(|l| l.split(',').nth(1) == Some("0") && l.split(',').nth(4) == Some("0"))
+        .map(|l| l.rsplit(',').next().unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(first.len(), 20);
+    let curves = String::from_utf8(read(&out.join("curves.csv"))).unwrap();
+    let row = curves.lines().nth(1).unwrap();
+    let mean: f64 = row.split(',').nth(11).unwrap().parse().unwrap();
+    assert!((mean - first.iter().sum::<f64>() / 20.0).abs() < 1e-9);
+}
+
+#[test]
+fn manifest_records_the_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("m");
+    run_sweep(&repo("sweeps/smoke.toml"), &out, &["--jobs", "2"]);
+    let m: serde_json::Value = serde_json::from_slice(&read(&out.join("manifest.json"))).unwrap();
+    for key in ["srl_version", "git_commit", "spec_hash", "master_seed", "jobs", "start_time", "end_time", "wall_seconds", "runs_completed"] {
+        assert!(m.get(key).is_some(), "manifest lacks {key}");
+    }
+    assert_eq!(m["jobs"], 2);
+    assert_eq!(m["runs_completed"], 40);
+    assert_eq!(m["master_seed"], 7);
+}
