@@ -124,14 +124,14 @@ fn finding(
     ) {
         (true, true) => {
             let verb = if c.delta_median.hi < 0.0 {
-                "cut"
+                "cut the median"
             } else if c.delta_median.lo > 0.0 {
-                "raised"
+                "raised the median"
             } else {
-                "left"
+                "did not clearly change the median"
             };
             format!(
-                "{verb} the median from {} to {} (Δ {})",
+                "{verb}: {} → {} (Δ {})",
                 median(&base.km_median, h),
                 median(&sup.km_median, h),
                 interval(&c.delta_median, 1)
