@@ -472,7 +472,10 @@ fn save_curves_writes_every_runs_curve_in_long_format() {
     run_sweep(&repo("sweeps/smoke.toml"), &out, &["--save-curves"]);
     let text = String::from_utf8(read(&out.join("curves_runs.csv"))).unwrap();
     let mut lines = text.lines();
-    assert_eq!(lines.next(), Some("run_id,cell_id,replicate,metric,block,episode_first,episode_last,value"));
+    assert_eq!(
+        lines.next(),
+        Some("run_id,cell_id,replicate,metric,block,episode_first,episode_last,value")
+    );
     // 40 runs × 60 episodes (60 ≤ curve_points, so one episode per block).
     assert_eq!(lines.count(), 40 * 60);
     // The per-cell curve is the mean of the runs' curves: check block 0 of cell 0.
@@ -495,7 +498,17 @@ fn manifest_records_the_run() {
     let out = dir.path().join("m");
     run_sweep(&repo("sweeps/smoke.toml"), &out, &["--jobs", "2"]);
     let m: serde_json::Value = serde_json::from_slice(&read(&out.join("manifest.json"))).unwrap();
-    for key in ["srl_version", "git_commit", "spec_hash", "master_seed", "jobs", "start_time", "end_time", "wall_seconds", "runs_completed"] {
+    for key in [
+        "srl_version",
+        "git_commit",
+        "spec_hash",
+        "master_seed",
+        "jobs",
+        "start_time",
+        "end_time",
+        "wall_seconds",
+        "runs_completed",
+    ] {
         assert!(m.get(key).is_some(), "manifest lacks {key}");
     }
     assert_eq!(m["jobs"], 2);

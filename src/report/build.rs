@@ -6,9 +6,9 @@ use std::path::Path;
 use crate::control::lq::{LqController, LqVariant, design};
 use crate::control::run_recovery;
 use crate::error::{Error, Result};
-use crate::spec::{Spec, Task};
+use crate::spec::Task;
 use crate::stats::bootstrap::BootstrapConfig;
-use crate::sweep::runner::spec_hash;
+use crate::sweep::runner::{recorded_experiment, spec_hash};
 use crate::sweep::{Cell, Experiment};
 
 use super::analysis::{Analysis, analyse};
@@ -23,15 +23,7 @@ use plotters::prelude::SeriesLabelPosition;
 
 /// Writes summary.csv, comparisons.csv, report.json, report.md and figures/ into `dir`.
 pub fn write_report(dir: &Path) -> Result<()> {
-    let spec_path = dir.join("spec.toml");
-    if !spec_path.exists() {
-        return Err(Error::Input(format!(
-            "{}: no spec.toml; is this a sweep directory?",
-            dir.display()
-        )));
-    }
-    let spec = Spec::from_file(&spec_path, &Spec::ALL_SECTIONS)?;
-    let experiment = Experiment::new(spec)?;
+    let experiment = recorded_experiment(dir)?;
     let spec = experiment.spec();
     let rows = read_runs(&dir.join("runs.csv"))?;
     let curves = read_curves(&dir.join("curves.csv"))?;

@@ -2,39 +2,25 @@
 
 use serde_json::{Value, json};
 
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::spec::Spec;
 use crate::sweep::Cell;
-use crate::sweep::output::num;
+use crate::sweep::output::{cell_fields, csv_bytes, num};
 
 use super::analysis::{Analysis, Interval};
 
-fn csv_bytes(header: &[String], rows: &[Vec<String>]) -> Result<Vec<u8>> {
-    let mut w = csv::Writer::from_writer(Vec::new());
-    let fail = |e: csv::Error| Error::Failed(format!("formatting CSV: {e}"));
-    w.write_record(header).map_err(fail)?;
-    for row in rows {
-        w.write_record(row).map_err(fail)?;
-    }
-    w.into_inner()
-        .map_err(|e| Error::Failed(format!("formatting CSV: {e}")))
-}
-
 fn cell_columns(cell: &Cell) -> Vec<String> {
-    vec![
-        cell.id.to_string(),
-        cell.epsilon.to_string(),
-        cell.alpha.to_string(),
-        cell.gamma.to_string(),
-        cell.supervisor_fraction.to_string(),
-        cell.waypoints.clone().unwrap_or_default(),
+    let mut row = vec![cell.id.to_string()];
+    row.extend(cell_fields(cell));
+    row.push(
         if cell.is_baseline() {
             "baseline"
         } else {
             "supervised"
         }
         .to_string(),
-    ]
+    );
+    row
 }
 
 const CELL_HEADER: [&str; 7] = [
@@ -90,7 +76,7 @@ pub fn summary_csv(cells: &[Cell], analysis: &Analysis) -> Result<Vec<u8>> {
             row
         })
         .collect();
-    csv_bytes(&header, &rows)
+    csv_bytes(&header, rows.into_iter())
 }
 
 /// The bytes of comparisons.csv: one row per supervised cell and metric.
@@ -141,7 +127,7 @@ pub fn comparisons_csv(cells: &[Cell], analysis: &Analysis) -> Result<Vec<u8>> {
             row
         })
         .collect();
-    csv_bytes(&header, &rows)
+    csv_bytes(&header, rows.into_iter())
 }
 
 fn jnum(v: f64) -> Value {

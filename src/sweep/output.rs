@@ -116,7 +116,9 @@ fn opt(v: Option<u32>) -> String {
     v.map_or(String::new(), |n| n.to_string())
 }
 
-fn cell_fields(cell: &Cell) -> [String; 5] {
+/// The swept values of a cell as CSV fields: epsilon, alpha, gamma, supervisor_fraction,
+/// waypoints.
+pub fn cell_fields(cell: &Cell) -> [String; 5] {
     [
         cell.epsilon.to_string(),
         cell.alpha.to_string(),
@@ -126,7 +128,11 @@ fn cell_fields(cell: &Cell) -> [String; 5] {
     ]
 }
 
-fn csv_bytes(header: &[&str], rows: impl Iterator<Item = Vec<String>>) -> Result<Vec<u8>> {
+/// A CSV document in memory: the header, then the rows.
+pub fn csv_bytes<H: AsRef<[u8]>>(
+    header: &[H],
+    rows: impl Iterator<Item = Vec<String>>,
+) -> Result<Vec<u8>> {
     let mut w = csv::Writer::from_writer(Vec::new());
     let fail = |e: csv::Error| Error::Failed(format!("formatting CSV: {e}"));
     w.write_record(header).map_err(fail)?;

@@ -169,6 +169,18 @@ fn holds_sweep(dir: &Path) -> bool {
         .any(|f| dir.join(f).exists())
 }
 
+/// The experiment recorded in a sweep directory (its `spec.toml`).
+pub fn recorded_experiment(dir: &Path) -> Result<Experiment> {
+    let spec_path = dir.join("spec.toml");
+    if !spec_path.exists() {
+        return Err(Error::Input(format!(
+            "{}: no spec.toml; is this a sweep directory?",
+            dir.display()
+        )));
+    }
+    Experiment::new(Spec::from_file(&spec_path, &Spec::ALL_SECTIONS)?)
+}
+
 /// Checks that the spec recorded in `dir` runs the same experiment as `spec`.
 pub fn check_recorded_spec(dir: &Path, spec: &Spec) -> Result<bool> {
     let recorded = dir.join("spec.toml");

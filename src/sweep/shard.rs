@@ -7,11 +7,10 @@ use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
 use crate::report::write_atomic;
-use crate::spec::Spec;
 
 use super::cell::Experiment;
 use super::output::{LedgerEntry, read_ledger, runs_csv};
-use super::runner::{Timing, finalize, manifest_json, spec_hash};
+use super::runner::{Timing, finalize, manifest_json, recorded_experiment, spec_hash};
 
 /// One shard of a sweep.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -118,15 +117,7 @@ impl Shard {
 
 /// `srl-sweep merge DIR`.
 pub fn merge(dir: &Path) -> Result<()> {
-    let spec_path = dir.join("spec.toml");
-    if !spec_path.exists() {
-        return Err(Error::Input(format!(
-            "{}: no spec.toml; is this a sweep directory?",
-            dir.display()
-        )));
-    }
-    let spec = Spec::from_file(&spec_path, &Spec::ALL_SECTIONS)?;
-    let experiment = Experiment::new(spec)?;
+    let experiment = recorded_experiment(dir)?;
     let hash = spec_hash(experiment.spec());
     let shards_dir = dir.join("shards");
     let listing = std::fs::read_dir(&shards_dir)
