@@ -302,3 +302,47 @@ fn every_subcommand_has_help() {
             .stdout(predicate::str::contains("Usage"));
     }
 }
+
+#[test]
+fn train_reproduces_a_sweep_run_exactly() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("s");
+    let spec = format!("{}/sweeps/smoke.toml", env!("CARGO_MANIFEST_DIR"));
+    srl()
+        .args(["run", &spec, "--quiet", "--out"])
+        .arg(&out)
+        .assert()
+        .success();
+    let runs = std::fs::read_to_string(out.join("runs.csv")).unwrap();
+    // Cell 1 is f = 1 with the paper waypoints; replicate 7 is run 27.
+    let row: Vec<&str> = runs
+        .lines()
+        .find(|l| l.starts_with("27,"))
+        .unwrap()
+        .split(',')
+        .collect();
+    assert_eq!((row[1], row[6], row[8]), ("1", "1", "7"));
+    let text = String::from_utf8(
+        srl()
+            .args([
+                "train",
+                "--spec",
+                &spec,
+                "--supervisor-fraction",
+                "1",
+                "--waypoints",
+                "paper",
+                "--replicate",
+                "7",
+            ])
+            .assert()
+            .success()
+            .get_output()
+            .stdout
+            .clone(),
+    )
+    .unwrap();
+    assert!(text.contains(&format!("# e_conv: {}\n", row[12])), "{text}");
+    assert!(text.contains(&format!("# e_find: {}\n", row[13])));
+    assert!(text.contains(&format!("# total_steps: {}\n", row[14])));
+}

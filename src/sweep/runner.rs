@@ -538,7 +538,7 @@ fn progress_loop(
         let bar = indicatif::ProgressBar::new(total);
         bar.set_style(
             indicatif::ProgressStyle::with_template(
-                "{bar:40.cyan/blue} {pos}/{len} runs  {per_sec}  ETA {eta}  {msg}",
+                "{bar:40.cyan/blue} {pos}/{len} runs  ETA {eta}  {msg}",
             )
             .expect("valid template"),
         );
@@ -550,9 +550,13 @@ fn progress_loop(
         let n = done.load(Ordering::Relaxed);
         if let Some(bar) = &bar {
             bar.set_position(n);
-            let s =
-                steps.load(Ordering::Relaxed) as f64 / started.elapsed().as_secs_f64().max(1e-9);
-            bar.set_message(format!("{:.1} M env steps/s", s / 1e6));
+            let elapsed = started.elapsed().as_secs_f64().max(1e-9);
+            let env_rate = steps.load(Ordering::Relaxed) as f64 / elapsed;
+            bar.set_message(format!(
+                "{:.0} runs/s, {:.1} M env steps/s",
+                n as f64 / elapsed,
+                env_rate / 1e6
+            ));
         } else if last_line.elapsed() >= Duration::from_secs(5) {
             last_line = Instant::now();
             let elapsed = started.elapsed().as_secs_f64();
