@@ -25,13 +25,13 @@ const SIZE: (u32, u32) = (900, 540);
 
 /// A tick label: integers without decimals, others with up to three significant decimals.
 fn tick(v: f64) -> String {
-    if v == v.round() {
-        format!("{v:.0}")
+    if (v - v.round()).abs() < 1e-9 * v.abs().max(1.0) {
+        format!("{:.0}", v.round())
     } else if v.abs() >= 10.0 {
         format!("{v:.1}")
     } else {
         let s = format!("{v:.3}");
-        s.trim_end_matches('0').to_string()
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
     }
 }
 const FONT: &str = "sans-serif";
