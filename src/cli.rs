@@ -46,6 +46,9 @@ pub enum Command {
     Report {
         /// The sweep's output directory.
         dir: PathBuf,
+        /// Worker threads (default: SLURM_CPUS_PER_TASK if set, else the available cores).
+        #[arg(long)]
+        jobs: Option<usize>,
     },
     /// Print the LQ design for the spec's cart-pole and [lq] weights (defaults without a spec).
     Lq {
@@ -175,7 +178,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Run(args) => crate::sweep::runner::run(&args),
         Command::Validate { spec } => crate::sweep::runner::validate(&spec),
         Command::Merge { dir } => crate::sweep::shard::merge(&dir),
-        Command::Report { dir } => report(&dir, false),
+        Command::Report { dir, jobs } => report(&dir, false, jobs),
         Command::Lq { spec, json } => lq(spec.as_deref(), json),
         Command::Rollout(args) => rollout(&args),
         Command::Train(args) => train(&args),
@@ -183,9 +186,15 @@ fn run(cli: Cli) -> Result<()> {
 }
 
 /// Writes the report of `dir` and says where it is (unless `quiet`).
-pub fn report(dir: &Path, quiet: bool) -> Result<()> {
+/// The bootstrap work runs on a pool of `jobs` threads (resolved like `run --jobs`).
+pub fn report(dir: &Path, quiet: bool, jobs: Option<usize>) -> Result<()> {
     let started = std::time::Instant::now();
-    crate::report::write_report(dir)?;
+    let jobs = crate::sweep::runner::resolve_jobs(jobs)?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs)
+        .build()
+        .map_err(|e| Error::Failed(format!("starting {jobs} worker threads: {e}")))?;
+    pool.install(|| crate::report::write_report(dir))?;
     if !quiet {
         eprintln!(
             "report: {} ({:.2} s)",

@@ -217,7 +217,12 @@ pub fn summarise(
     let rmst_hat = km.restricted_mean(tau);
     let fraction = n_observed as f64 / n as f64;
 
-    let (mut rmst, mut ert) = (Interval::nan(), Interval::nan());
+    let mut rmst = Interval {
+        value: rmst_hat,
+        lo: f64::NAN,
+        hi: f64::NAN,
+    };
+    let mut ert = Interval::nan();
     if n >= 2 {
         let coded = CodedSample::new(obs);
         let mut rng = cfg.rng(&format!("{key};summary"));

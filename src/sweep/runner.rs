@@ -99,7 +99,8 @@ pub fn spec_hash(spec: &Spec) -> String {
     format!("{:016x}", stable_key(&spec.canonical()))
 }
 
-fn resolve_jobs(requested: Option<usize>) -> Result<usize> {
+/// The worker count: `requested`, else `SLURM_CPUS_PER_TASK`, else the available cores.
+pub fn resolve_jobs(requested: Option<usize>) -> Result<usize> {
     if let Some(j) = requested {
         if j == 0 {
             return Err(Error::Input("--jobs must be at least 1".into()));
@@ -391,7 +392,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
                 &timing,
                 args.save_curves,
             )?;
-            crate::cli::report(&dir, args.quiet)?;
+            crate::cli::report(&dir, args.quiet, Some(jobs))?;
             if !args.quiet {
                 eprintln!(
                     "{} runs ({} now) in {:.2} s wall with {jobs} jobs; results in {}",

@@ -223,7 +223,7 @@ pub fn merge(dir: &Path) -> Result<()> {
         "merged {n} shards: {total} runs into {}",
         dir.join("runs.csv").display()
     );
-    crate::cli::report(dir, false)
+    crate::cli::report(dir, false, None)
 }
 
 #[cfg(test)]
