@@ -284,6 +284,30 @@ pub struct CartPoleEpisodeStats {
     pub failed: bool,
 }
 
+impl CartPoleEpisodeStats {
+    /// Counts one step into the state `upright` or not, with `reward`; `run` is the current run
+    /// of consecutive upright steps.
+    #[inline]
+    fn record(&mut self, run: &mut u32, upright: bool, reward: f64) {
+        self.steps += 1;
+        self.episode_return += reward;
+        *run = if upright { *run + 1 } else { 0 };
+        self.steps_upright += u32::from(upright);
+        self.longest_upright = self.longest_upright.max(*run);
+    }
+}
+
+/// One cart-pole transition as the learner sees it.
+#[derive(Debug, Clone, Copy)]
+struct Transition {
+    next: CartPoleState,
+    /// The box of `next`.
+    box_index: usize,
+    upright: bool,
+    reward: f64,
+    terminal: bool,
+}
+
 /// A training episode, with the evaluation that followed it when one was due.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CartPoleEpisode {
@@ -319,6 +343,25 @@ impl<'a> CartPoleTraining<'a> {
                 let theta = (2.0 * u - 1.0) * BALANCE_START_DEG.to_radians();
                 CartPoleState::new(0.0, 0.0, theta, 0.0)
             }
+        }
+    }
+
+    /// Applies action `action` in `state`.
+    #[inline]
+    fn transition(&self, state: &CartPoleState, action: usize) -> Transition {
+        // Action 0, 1, 2 is −F, 0, +F: (a − 1)·F is exactly `forces(F)[a]`, without the table.
+        let force = (action as f64 - 1.0) * self.params.force_magnitude;
+        let next = self.params.step(state, force);
+        // The balancing boxes are exactly the upright region U and come first.
+        let box_index = self.boxes.index(&next);
+        let upright = box_index < self.boxes.n_balance_states();
+        let (reward, terminal) = self.outcome(&next, upright);
+        Transition {
+            next,
+            box_index,
+            upright,
+            reward,
+            terminal,
         }
     }
 
@@ -406,22 +449,16 @@ impl<'a> CartPoleTraining<'a> {
 
     /// One greedy episode (lowest index on ties; Q alone, no advice) from the task's start.
     pub fn evaluate(&self, q: &QTable<3>, rng: &mut impl rand::Rng) -> CartPoleEpisodeStats {
-        let force = forces(self.params.force_magnitude);
         let mut state = self.start_state(rng);
+        let mut s = self.boxes.index(&state);
         let mut stats = CartPoleEpisodeStats::default();
         let mut run = 0u32;
         while stats.steps < self.max_steps {
-            let action = q.greedy_first(self.boxes.index(&state));
-            let next = self.params.step(&state, force[action]);
-            let upright = self.boxes.is_upright(&next);
-            let (reward, terminal) = self.outcome(&next, upright);
-            stats.steps += 1;
-            stats.episode_return += reward;
-            run = if upright { run + 1 } else { 0 };
-            stats.steps_upright += u32::from(upright);
-            stats.longest_upright = stats.longest_upright.max(run);
-            state = next;
-            if terminal {
+            let step = self.transition(&state, q.greedy_first(s));
+            stats.record(&mut run, step.upright, step.reward);
+            state = step.next;
+            s = step.box_index;
+            if step.terminal {
                 stats.failed = true;
                 break;
             }
@@ -470,7 +507,6 @@ impl CartPoleLearner<'_, '_> {
             epsilon,
             ..
         } = t.agent;
-        let force = forces(t.params.force_magnitude);
         let (explore, coin) = (Chance::new(epsilon), Chance::new(t.supervisor_fraction));
         let n_balance = t.boxes.n_balance_states();
         let q = &mut self.q;
@@ -494,25 +530,17 @@ impl CartPoleLearner<'_, '_> {
             } else {
                 q.greedy_random(s, &mut self.explore)
             };
-            let next = t.params.step(&state, force[action]);
-            // The balancing boxes are exactly the upright region U and come first.
-            let s_next = t.boxes.index(&next);
-            let upright = s_next < n_balance;
-            let (reward, terminal) = t.outcome(&next, upright);
-            let target = if terminal {
-                reward
+            let step = t.transition(&state, action);
+            let target = if step.terminal {
+                step.reward
             } else {
-                reward + gamma * q.max(s_next)
+                step.reward + gamma * q.max(step.box_index)
             };
             q.update(s, action, target, alpha);
-            stats.steps += 1;
-            stats.episode_return += reward;
-            run = if upright { run + 1 } else { 0 };
-            stats.steps_upright += u32::from(upright);
-            stats.longest_upright = stats.longest_upright.max(run);
-            state = next;
-            s = s_next;
-            if terminal {
+            stats.record(&mut run, step.upright, step.reward);
+            state = step.next;
+            s = step.box_index;
+            if step.terminal {
                 stats.failed = true;
                 break;
             }
