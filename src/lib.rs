@@ -10,7 +10,12 @@
 //! * [`agent::QTable`]: the flat Q-table with ε-greedy choice;
 //! * [`supervisor::WaypointSet`] and [`control::LqController`]: the supervisors;
 //! * [`train::GridTraining`] and [`train::CartPoleTraining`]: one training run;
-//! * [`seed::RunSeeds`]: the reproducibility contract.
+//! * [`seed::RunSeeds`]: the reproducibility contract;
+//! * [`spec::Spec`]: an experiment file, read with positioned diagnostics;
+//! * [`sweep::Experiment`]: the cells of a sweep and how one run of a cell is computed;
+//!   [`sweep::runner`] runs them in parallel into a resumable ledger;
+//! * [`stats`]: censoring-aware estimators (Kaplan–Meier, RMST, log-rank, bootstrap);
+//! * [`report`]: summary and comparison tables, report.md/json and the SVG figures.
 //!
 //! ```
 //! use srl::env::gridworld::{GridMap, GridWorld};

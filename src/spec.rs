@@ -328,11 +328,6 @@ impl Spec {
         }
         s
     }
-
-    /// The bootstrap seed: `[report] bootstrap_seed` if given, else derived from the master seed.
-    pub fn bootstrap_seed(&self) -> u64 {
-        self.report.bootstrap_seed
-    }
 }
 
 /// Levenshtein distance, for "did you mean" suggestions.
