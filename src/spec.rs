@@ -132,7 +132,7 @@ impl CartPoleSpec {
 /// The `[report]` table: how the statistics are computed.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ReportSpec {
-    /// Bootstrap resamples B (≥ 1 000; SPEC §6 asks for ≥ 10 000).
+    /// Bootstrap resamples B (SPEC §6: at least 10 000).
     pub bootstrap_resamples: u32,
     /// Confidence level of every interval.
     pub confidence: f64,
@@ -1260,7 +1260,7 @@ impl<'a> Reader<'a> {
     fn read_report(&mut self, t: &DeTable<'_>, spec: &mut Spec) {
         let s = Section::Report;
         self.check_keys(s, t, &REPORT_KEYS, "report");
-        if let Some(v) = self.integer(s, t, "bootstrap_resamples", "report", 1_000, 1_000_000) {
+        if let Some(v) = self.integer(s, t, "bootstrap_resamples", "report", 10_000, 1_000_000) {
             spec.report.bootstrap_resamples = v as u32;
         }
         if let Some(v) = self.float_in(s, t, "confidence", "report", check_open_unit) {

@@ -192,7 +192,7 @@ fn report_refuses_a_directory_without_a_sweep() {
 fn cartpole_reports_have_the_impulse_figures() {
     let dir = tempfile::tempdir().unwrap();
     let spec = dir.path().join("cp.toml");
-    std::fs::write(&spec, "name = \"cp\"\ntask = \"cartpole-balance\"\nseed = 1\nreplicates = 6\nepisodes = 200\n[sweep]\nsupervisor_fraction = [0.0, 1.0]\n[cartpole]\neval_every = 50\n[report]\nbootstrap_resamples = 1000\naa_splits = 50\n").unwrap();
+    std::fs::write(&spec, "name = \"cp\"\ntask = \"cartpole-balance\"\nseed = 1\nreplicates = 6\nepisodes = 200\n[sweep]\nsupervisor_fraction = [0.0, 1.0]\n[cartpole]\neval_every = 50\n[report]\naa_splits = 50\n").unwrap();
     let out = dir.path().join("out");
     srl()
         .arg("run")
