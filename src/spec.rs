@@ -565,6 +565,16 @@ impl<'a> Reader<'a> {
                 format!("gridworld.waypoints: {message}"),
             );
         }
+        // The LQ design must exist for these weights and this cart-pole (not only for sweeps:
+        // `lq` and `rollout` need it too).
+        if let Err(e) = crate::control::lq::design(&spec.cartpole.params, &spec.lq) {
+            let span = root
+                .iter()
+                .find(|(k, _)| k.get_ref() == "lq" || k.get_ref() == "cartpole")
+                .map(|(k, _)| k.span())
+                .unwrap_or(0..0);
+            self.error(Section::Lq, &span, format!("LQ design: {e}"));
+        }
         let runs = crate::sweep::expand(&spec).len() as u64 * u64::from(spec.replicates);
         if runs > spec.max_runs {
             let span = root

@@ -346,3 +346,24 @@ fn train_reproduces_a_sweep_run_exactly() {
     assert!(text.contains(&format!("# e_find: {}\n", row[13])));
     assert!(text.contains(&format!("# total_steps: {}\n", row[14])));
 }
+
+#[test]
+fn an_lq_design_that_does_not_stabilise_is_refused_at_its_table() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = dir.path().join("zero.toml");
+    std::fs::write(
+        &spec,
+        "task = \"cartpole-balance\"\n[lq]\nq_diag = [0, 0, 0, 0]\nr = 1\n",
+    )
+    .unwrap();
+    for cmd in ["lq", "rollout"] {
+        let mut c = srl();
+        c.args([cmd, "--spec"]).arg(&spec);
+        if cmd == "rollout" {
+            c.args(["--controller", "lq", "--init", "0,0,0,0", "--steps", "3"]);
+        }
+        c.assert().code(2).stderr(predicate::str::contains(
+            "zero.toml:2:2: LQ design: the LQ gain does not stabilise",
+        ));
+    }
+}

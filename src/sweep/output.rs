@@ -319,3 +319,57 @@ pub fn num(v: f64) -> String {
         v.to_string()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sweep::cell::RunRecord;
+
+    fn entry(run_id: u64) -> LedgerEntry {
+        LedgerEntry {
+            record: RunRecord {
+                run_id,
+                cell_id: 0,
+                replicate: run_id as u32,
+                seed: 7,
+                episodes: 10,
+                e_conv: Some(4),
+                e_find: None,
+                total_steps: 99,
+                cartpole: None,
+            },
+            curves: vec![vec![1.5, 0.1 + 0.2]],
+        }
+    }
+
+    #[test]
+    fn a_partial_last_line_is_ignored_and_cut_before_appending() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("ledger.jsonl");
+        let whole = entry(0).to_line();
+        let partial = &entry(1).to_line()[..20];
+        std::fs::write(&path, format!("{whole}{partial}")).unwrap();
+        let ledger = read_ledger(&path).unwrap();
+        assert_eq!(ledger.entries.len(), 1);
+        assert_eq!(ledger.complete_len, whole.len() as u64);
+        let mut writer = LedgerWriter::open(&path, ledger.complete_len).unwrap();
+        writer.append(&entry(2)).unwrap();
+        drop(writer);
+        let again = read_ledger(&path).unwrap();
+        assert_eq!(
+            again.entries.keys().copied().collect::<Vec<_>>(),
+            vec![0, 2]
+        );
+        // Floats survive the round trip exactly.
+        assert_eq!(again.entries[&0], entry(0));
+    }
+
+    #[test]
+    fn a_corrupt_complete_line_is_an_error_with_its_line() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("ledger.jsonl");
+        std::fs::write(&path, format!("{}not json\n", entry(0).to_line())).unwrap();
+        let err = read_ledger(&path).unwrap_err().to_string();
+        assert!(err.contains("ledger.jsonl:2:"), "{err}");
+    }
+}
