@@ -23,6 +23,21 @@ pub const PALETTE: [RGBColor; 8] = [
 
 const SIZE: (u32, u32) = (900, 540);
 
+/// Draws a chart's legend in the one style every figure uses (a macro: plotters' chart types
+/// are too generic for a plain function).
+macro_rules! draw_legend {
+    ($chart:expr, $position:expr, $font_size:expr) => {
+        $chart
+            .configure_series_labels()
+            .position($position)
+            .label_font((FONT, $font_size))
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()
+            .map_err(fail("the legend"))?
+    };
+}
+
 /// A tick label: integers without decimals, others with up to three significant decimals.
 fn tick(v: f64) -> String {
     if (v - v.round()).abs() < 1e-9 * v.abs().max(1.0) {
@@ -163,14 +178,7 @@ pub fn band_chart(
                             PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(3))
                         });
                 }
-                chart
-                    .configure_series_labels()
-                    .position(SeriesLabelPosition::UpperRight)
-                    .label_font((FONT, 14))
-                    .background_style(WHITE.mix(0.85))
-                    .border_style(BLACK)
-                    .draw()
-                    .map_err(fail("the legend"))?;
+                draw_legend!(chart, SeriesLabelPosition::UpperRight, 14);
             }};
         }
         if log_y {
@@ -316,14 +324,7 @@ pub fn distribution_chart(
             .map_err(fail("the legend"))?
             .label("median (box: quartiles, whiskers: 5th-95th percentile of converged runs)")
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], BLACK.stroke_width(3)));
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .label_font((FONT, 13))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .map_err(fail("the legend"))?;
+        draw_legend!(chart, SeriesLabelPosition::LowerRight, 13);
         Ok(())
     })
 }
@@ -513,14 +514,7 @@ pub fn line_chart(
                     PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(3))
                 });
         }
-        chart
-            .configure_series_labels()
-            .position(legend)
-            .label_font((FONT, 14))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .map_err(fail("the legend"))?;
+        draw_legend!(chart, legend, 14);
         Ok(())
     })
 }
