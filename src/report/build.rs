@@ -128,24 +128,22 @@ fn draw_figures(
         .filter(|c| c.metric.name == "e_conv")
         .map(|c| (c.cell_id, c.baseline_id))
         .collect();
-    let curve_metrics: &[(&str, &str, bool)] = if grid {
-        &[("steps", "steps per episode (mean, 95% band)", false)]
+    let curve_metrics: &[(&str, &str)] = if grid {
+        &[("steps", "steps per episode (mean, 95% band)")]
     } else {
         &[
             (
                 "steps_upright",
                 "steps in U (|θ| ≤ 15°) per episode (mean, 95% band)",
-                false,
             ),
             (
                 "longest_upright",
                 "longest run in U per episode, steps (mean, 95% band)",
-                false,
             ),
         ]
     };
     for &(sup, base) in &pairs {
-        for &(metric, y_label, log_y) in curve_metrics {
+        for &(metric, y_label) in curve_metrics {
             let file = format!("learning_curve_{metric}_cell{sup}.svg");
             let series = [
                 curve_series(
@@ -162,7 +160,7 @@ fn draw_figures(
                 ),
             ];
             let title = format!("Learning curve, {} vs baseline", short(&cells[sup]));
-            band_chart(&dir.join(&file), &title, "episode", y_label, &series, log_y)?;
+            band_chart(&dir.join(&file), &title, "episode", y_label, &series)?;
             ctx.figures.push((file, format!("{title}: {y_label}")));
         }
         for (m, metric) in analysis.metrics.iter().enumerate().take(2) {
@@ -185,7 +183,6 @@ fn draw_figures(
                 "episode",
                 "fraction of runs",
                 &series,
-                false,
             )?;
             ctx.figures
                 .push((file, format!("{title}: {} vs baseline", short(&cells[sup]))));

@@ -77,7 +77,8 @@ pub struct BandSeries {
     pub points: Vec<(f64, f64, f64, f64)>,
 }
 
-fn bounds(series: &[BandSeries], log_y: bool) -> (f64, f64, f64, f64) {
+/// The data range of `series` (x and y), with 5% padding on y.
+fn bounds(series: &[BandSeries]) -> (f64, f64, f64, f64) {
     let (mut x0, mut x1, mut y0, mut y1) = (
         f64::INFINITY,
         f64::NEG_INFINITY,
@@ -88,26 +89,20 @@ fn bounds(series: &[BandSeries], log_y: bool) -> (f64, f64, f64, f64) {
         for &(x, c, lo, hi) in &s.points {
             x0 = x0.min(x);
             x1 = x1.max(x);
-            for v in [c, lo, hi] {
-                if v.is_finite() && (!log_y || v > 0.0) {
-                    y0 = y0.min(v);
-                    y1 = y1.max(v);
-                }
+            for v in [c, lo, hi].into_iter().filter(|v| v.is_finite()) {
+                y0 = y0.min(v);
+                y1 = y1.max(v);
             }
         }
     }
-    if !x0.is_finite() {
+    if !x0.is_finite() || !y0.is_finite() {
         return (0.0, 1.0, 0.0, 1.0);
     }
     if x1 <= x0 {
         x1 = x0 + 1.0;
     }
-    if log_y {
-        (x0, x1, (y0 * 0.8).max(1e-3), (y1 * 1.25).max(y0 * 2.0))
-    } else {
-        let pad = ((y1 - y0) * 0.05).max(1e-9);
-        ((x0), x1, (y0 - pad).min(0.0f64.max(y0 - pad)), y1 + pad)
-    }
+    let pad = ((y1 - y0) * 0.05).max(1e-9);
+    (x0, x1, y0 - pad, y1 + pad)
 }
 
 /// Lines with 95% bands, e.g. learning curves (paper Fig. 3/4, 6/7).
@@ -117,83 +112,60 @@ pub fn band_chart(
     x_label: &str,
     y_label: &str,
     series: &[BandSeries],
-    log_y: bool,
 ) -> Result<()> {
     render(path, |root| {
-        let (x0, x1, y0, y1) = bounds(series, log_y);
-        let mut builder = ChartBuilder::on(root);
-        builder
+        let (x0, x1, y0, y1) = bounds(series);
+        let mut chart = ChartBuilder::on(root)
             .caption(title, (FONT, 22))
             .margin(16)
             .x_label_area_size(48)
-            .y_label_area_size(70);
-        macro_rules! draw_with {
-            ($chart:expr) => {{
-                let mut chart = $chart;
+            .y_label_area_size(70)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(fail("the chart"))?;
+        chart
+            .configure_mesh()
+            .x_desc(x_label)
+            .y_desc(y_label)
+            .label_style((FONT, 14))
+            .x_label_formatter(&|x| tick(*x))
+            .y_labels(12)
+            .y_label_formatter(&|y| tick(*y))
+            .draw()
+            .map_err(fail("the axes"))?;
+        for (i, s) in series.iter().enumerate() {
+            let color = PALETTE[i % PALETTE.len()];
+            let banded = || {
+                s.points
+                    .iter()
+                    .filter(|p| p.2.is_finite() && p.3.is_finite())
+            };
+            let band: Vec<(f64, f64)> = banded()
+                .map(|p| (p.0, p.3))
+                .chain(banded().rev().map(|p| (p.0, p.2)))
+                .collect();
+            if band.len() >= 3 {
                 chart
-                    .configure_mesh()
-                    .x_desc(x_label)
-                    .y_desc(y_label)
-                    .label_style((FONT, 14))
-                    .x_label_formatter(&|x| tick(*x))
-                    .y_labels(12)
-                    .y_label_formatter(&|y| tick(*y))
-                    .draw()
-                    .map_err(fail("the axes"))?;
-                for (i, s) in series.iter().enumerate() {
-                    let color = PALETTE[i % PALETTE.len()];
-                    let clamp = |v: f64| if log_y { v.max(y0) } else { v };
-                    let band: Vec<(f64, f64)> = s
-                        .points
+                    .draw_series(std::iter::once(Polygon::new(
+                        band,
+                        color.mix(0.22).filled(),
+                    )))
+                    .map_err(fail("a band"))?;
+            }
+            chart
+                .draw_series(LineSeries::new(
+                    s.points
                         .iter()
-                        .filter(|p| p.2.is_finite() && p.3.is_finite())
-                        .map(|p| (p.0, clamp(p.3)))
-                        .chain(
-                            s.points
-                                .iter()
-                                .rev()
-                                .filter(|p| p.2.is_finite() && p.3.is_finite())
-                                .map(|p| (p.0, clamp(p.2))),
-                        )
-                        .collect();
-                    if band.len() >= 3 {
-                        chart
-                            .draw_series(std::iter::once(Polygon::new(
-                                band,
-                                color.mix(0.22).filled(),
-                            )))
-                            .map_err(fail("a band"))?;
-                    }
-                    chart
-                        .draw_series(LineSeries::new(
-                            s.points
-                                .iter()
-                                .filter(|p| p.1.is_finite())
-                                .map(|p| (p.0, clamp(p.1))),
-                            color.stroke_width(2),
-                        ))
-                        .map_err(fail("a line"))?
-                        .label(s.label.clone())
-                        .legend(move |(x, y)| {
-                            PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(3))
-                        });
-                }
-                draw_legend!(chart, SeriesLabelPosition::UpperRight, 14);
-            }};
+                        .filter(|p| p.1.is_finite())
+                        .map(|p| (p.0, p.1)),
+                    color.stroke_width(2),
+                ))
+                .map_err(fail("a line"))?
+                .label(s.label.clone())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(3))
+                });
         }
-        if log_y {
-            draw_with!(
-                builder
-                    .build_cartesian_2d(x0..x1, (y0..y1).log_scale())
-                    .map_err(fail("the chart"))?
-            );
-        } else {
-            draw_with!(
-                builder
-                    .build_cartesian_2d(x0..x1, y0..y1)
-                    .map_err(fail("the chart"))?
-            );
-        }
+        draw_legend!(chart, SeriesLabelPosition::UpperRight, 14);
         Ok(())
     })
 }
