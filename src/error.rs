@@ -3,35 +3,90 @@
 use std::fmt;
 use std::path::{Path, PathBuf};
 
-/// One problem in an input file.
+/// Where a problem is: a position in a file, or a command-line argument.
+#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Origin {
+    /// A 1-based line and column (in characters) of a file.
+    File {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column, in characters.
+        column: usize,
+    },
+    /// A command-line argument, as the user wrote it (`--set agent.epsilon=2`).
+    Argument(String),
+}
+
+/// One problem in an input, with where it is.
 #[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
 pub struct Diagnostic {
-    /// The file.
-    pub path: PathBuf,
-    /// 1-based line.
-    pub line: usize,
-    /// 1-based column (in characters).
-    pub column: usize,
+    /// Where.
+    pub origin: Origin,
     /// What is wrong and, where possible, how to fix it.
     pub message: String,
 }
 
+impl Diagnostic {
+    /// A problem at `line`:`column` of `path`.
+    pub fn in_file(path: &Path, line: usize, column: usize, message: impl Into<String>) -> Self {
+        Diagnostic {
+            origin: Origin::File {
+                path: path.to_path_buf(),
+                line,
+                column,
+            },
+            message: message.into(),
+        }
+    }
+
+    /// A problem in the command-line argument `argument`.
+    pub fn in_argument(argument: &str, message: impl Into<String>) -> Self {
+        Diagnostic {
+            origin: Origin::Argument(argument.to_string()),
+            message: message.into(),
+        }
+    }
+
+    /// The line of a file diagnostic (`None` for an argument).
+    pub fn line(&self) -> Option<usize> {
+        match self.origin {
+            Origin::File { line, .. } => Some(line),
+            Origin::Argument(_) => None,
+        }
+    }
+
+    /// The column of a file diagnostic (`None` for an argument).
+    pub fn column(&self) -> Option<usize> {
+        match self.origin {
+            Origin::File { column, .. } => Some(column),
+            Origin::Argument(_) => None,
+        }
+    }
+}
+
 impl fmt::Display for Diagnostic {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(
-            f,
-            "{}:{}:{}: {}",
-            self.path.display(),
-            self.line,
-            self.column,
-            self.message
-        )
+        match &self.origin {
+            Origin::File { path, line, column } => {
+                write!(f, "{}:{line}:{column}: {}", path.display(), self.message)
+            }
+            Origin::Argument(arg) => write!(f, "{arg}: {}", self.message),
+        }
     }
 }
 
 /// Every problem found in one input, sorted by position.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Diagnostics(pub Vec<Diagnostic>);
+
+impl Diagnostics {
+    /// One problem.
+    pub fn one(d: Diagnostic) -> Self {
+        Diagnostics(vec![d])
+    }
+}
 
 impl fmt::Display for Diagnostics {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
@@ -74,12 +129,7 @@ impl<'a> LineIndex<'a> {
     /// A diagnostic at byte `offset` of `path`.
     pub fn diagnostic(&self, path: &Path, offset: usize, message: impl Into<String>) -> Diagnostic {
         let (line, column) = self.position(offset);
-        Diagnostic {
-            path: path.to_path_buf(),
-            line,
-            column,
-            message: message.into(),
-        }
+        Diagnostic::in_file(path, line, column, message)
     }
 }
 

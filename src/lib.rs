@@ -5,6 +5,12 @@
 //! LQ controller on a cart-pole), and seeded sweeps measure how much faster it converges, with
 //! intervals that respect censoring.
 //!
+//! The library flows one way: the worlds ([`env`](mod@env)), the learner ([`agent`]), the supervisors
+//! ([`supervisor`], [`control`]) and one training run ([`train`]) know nothing of files; the
+//! [`spec`] reads an experiment; the [`sweep`] engine runs it into a ledger; [`stats`] and
+//! [`report`] turn runs into intervals and reports. The `srl-sweep` binary is the only place
+//! that prints, draws progress or handles signals.
+//!
 //! The main types:
 //! * [`env::gridworld::GridWorld`] and [`env::cartpole::CartPoleParams`]: the two worlds;
 //! * [`agent::QTable`]: the flat Q-table with ε-greedy choice;
@@ -12,10 +18,10 @@
 //! * [`train::GridTraining`] and [`train::CartPoleTraining`]: one training run;
 //! * [`seed::RunSeeds`]: the reproducibility contract;
 //! * [`spec::Spec`]: an experiment file, read with positioned diagnostics;
-//! * [`sweep::Experiment`]: the cells of a sweep and how one run of a cell is computed;
-//!   [`sweep::runner`] runs them in parallel into a resumable ledger;
+//! * [`sweep::Experiment`]: the cells of a sweep and how any run of a cell is computed;
+//!   [`sweep::execute()`] runs them in parallel into a resumable ledger;
 //! * [`stats`]: censoring-aware estimators (Kaplan–Meier, RMST, log-rank, bootstrap);
-//! * [`report`]: summary and comparison tables, report.md/json and the SVG figures.
+//! * [`report::ReportModel`]: every number of a report, and its renderers.
 //!
 //! ```
 //! use srl::env::gridworld::{GridMap, GridWorld};
@@ -24,8 +30,11 @@
 //! use srl::agent::AgentParams;
 //! use srl::seed::{RunSeeds, stable_key};
 //!
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
 //! let map = GridMap::paper();
-//! let advice = WaypointSet::paper().advice_table(&map).expect("the paper waypoints fit");
+//! let advice = WaypointSet::paper()
+//!     .advice_table(&map)
+//!     .map_err(|e| format!("{e:?}"))?;
 //! let world = GridWorld::new(map);
 //! let training = GridTraining {
 //!     world: &world,
@@ -39,14 +48,18 @@
 //! };
 //! let outcome = training.run(&RunSeeds::derive(1, 0, stable_key("example")), |_| {});
 //! assert!(outcome.e_find.is_some());
+//! # Ok(())
+//! # }
 //! ```
 #![warn(missing_docs)]
 
 pub mod agent;
-pub mod cli;
 pub mod control;
 pub mod env;
 pub mod error;
+pub mod files;
+pub mod format;
+pub mod named;
 pub mod report;
 pub mod seed;
 pub mod spec;

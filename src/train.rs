@@ -47,6 +47,11 @@ pub enum Bootstrap {
     PlainMax,
 }
 
+crate::named!(Bootstrap, "bootstrap rule", {
+    AdviceConsistent => "advice-consistent",
+    PlainMax => "plain-max",
+});
+
 /// Everything that defines a grid-world training run except its seeds.
 #[derive(Debug, Clone)]
 pub struct GridTraining<'a> {

@@ -256,12 +256,16 @@ fn train_rejects_out_of_range_values() {
         .args(["train", "--epsilon", "1.5"])
         .assert()
         .code(2)
-        .stderr(predicate::str::contains("--epsilon: 1.5 is outside [0, 1]"));
+        .stderr(predicate::str::contains(
+            "--epsilon 1.5: agent.epsilon: 1.5 is outside [0, 1]",
+        ));
     srl()
         .args(["train", "--waypoints", "nope"])
         .assert()
         .code(2)
-        .stderr(predicate::str::contains("unknown set \"nope\""));
+        .stderr(predicate::str::contains(
+            "--waypoints nope: gridworld.waypoints: unknown waypoint set \"nope\"",
+        ));
     srl()
         .args([
             "train",
@@ -271,7 +275,10 @@ fn train_rejects_out_of_range_values() {
             "paper",
         ])
         .assert()
-        .code(2);
+        .code(2)
+        .stderr(predicate::str::contains(
+            "--waypoints paper: gridworld.waypoints: waypoints only apply",
+        ));
 }
 
 #[test]

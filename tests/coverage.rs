@@ -3,7 +3,8 @@
 
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
-use srl::report::analysis::{Metric, aa_check, compare, summarise};
+use srl::report::Metric;
+use srl::report::analysis::{aa_check, compare, summarise};
 use srl::stats::bootstrap::BootstrapConfig;
 use srl::stats::{KaplanMeier, TimeToEvent, wilson};
 
@@ -75,19 +76,13 @@ fn rmst_bca_interval_covers_95_percent_under_censoring() {
     // True RMST = E[min(T, 40)] = Σ_{k<40} (1 − p)^k = (1 − (1 − p)^40) / p.
     let (p, budget) = (0.05, 40.0);
     let truth = (1.0 - (1.0f64 - p).powi(40)) / p;
-    let metric = Metric {
-        name: "e_conv",
-        label: "episodes to convergence",
-        unit: "episodes",
-        horizon: budget,
-    };
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
     let mut hits = 0;
     for d in 0..DATASETS {
         let data: Vec<TimeToEvent> = (0..150)
             .map(|_| censor(geometric(&mut rng, p), budget))
             .collect();
-        let s = summarise(&data, &metric, &bootstrap(u64::from(d)), "coverage");
+        let s = summarise(&data, budget, &bootstrap(u64::from(d)), "coverage");
         hits += u32::from(s.rmst.lo <= truth && truth <= s.rmst.hi);
     }
     assert_coverage(hits, "RMST (BCa)");
@@ -107,12 +102,6 @@ fn paired_comparison_intervals_cover_95_percent() {
     for k in 1..=budget {
         true_p += pmf(ps, k) * (survival(pb, k) + 0.5 * pmf(pb, k));
     }
-    let metric = Metric {
-        name: "e_conv",
-        label: "episodes to convergence",
-        unit: "episodes",
-        horizon: f64::from(budget),
-    };
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(4);
     let (mut hits_delta, mut hits_p) = (0, 0);
     for d in 0..DATASETS {
@@ -126,7 +115,7 @@ fn paired_comparison_intervals_cover_95_percent() {
             (1, 0),
             &sup,
             &base,
-            &metric,
+            (Metric::EConv, f64::from(budget)),
             &bootstrap(1_000 + u64::from(d)),
         );
         hits_delta += u32::from(c.delta_rmst.lo <= true_delta && true_delta <= c.delta_rmst.hi);

@@ -4,4 +4,4 @@ pub mod lq;
 pub mod recovery;
 
 pub use lq::{LqController, LqDesign, LqError, LqVariant, LqWeights, design};
-pub use recovery::{Recovery, RecoveryTracker, run_recovery};
+pub use recovery::{Recovery, RecoveryTracker, run_recovery, simulate};

@@ -89,6 +89,26 @@ impl RecoveryTracker {
     }
 }
 
+/// Steps the cart-pole from `init` for at most `steps` steps: the one simulation loop of the
+/// program outside training. Before each step, `control(k, state)` sees state k and returns the
+/// force to apply, or `None` to stop there; the last state (k = `steps`) is shown too and its
+/// answer ignored. Returns the last state reached.
+pub fn simulate(
+    params: &CartPoleParams,
+    init: CartPoleState,
+    steps: usize,
+    mut control: impl FnMut(usize, &CartPoleState) -> Option<f64>,
+) -> CartPoleState {
+    let mut state = init;
+    for k in 0..=steps {
+        match control(k, &state) {
+            Some(force) if k < steps => state = params.step(&state, force),
+            _ => break,
+        }
+    }
+    state
+}
+
 /// Runs `policy` (state → force) from the impulse state for 500 steps, stopping early on failure.
 /// `on_step(k, state, force)` sees every state and the force then applied (`NaN` after the last).
 pub fn run_recovery(
@@ -97,17 +117,16 @@ pub fn run_recovery(
     mut on_step: impl FnMut(usize, &CartPoleState, f64),
 ) -> Recovery {
     let mut tracker = RecoveryTracker::new(params.track_limit);
-    let mut state = impulse_state();
-    for k in 0..=RECOVERY_STEPS {
-        let alive = tracker.observe(&state);
+    simulate(params, impulse_state(), RECOVERY_STEPS, |k, state| {
+        let alive = tracker.observe(state);
         if !alive || k == RECOVERY_STEPS {
-            on_step(k, &state, f64::NAN);
-            break;
+            on_step(k, state, f64::NAN);
+            return None;
         }
-        let force = policy(&state);
-        on_step(k, &state, force);
-        state = params.step(&state, force);
-    }
+        let force = policy(state);
+        on_step(k, state, force);
+        Some(force)
+    });
     tracker.finish()
 }
 

@@ -41,6 +41,8 @@ pub enum Friction {
     Barto,
 }
 
+crate::named!(Friction, "friction model", { Florian => "florian", Barto => "barto" });
+
 /// How a step advances the state.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Integrator {
@@ -50,6 +52,8 @@ pub enum Integrator {
     /// Semi-implicit Euler: velocities first, positions with the new velocities.
     SemiImplicit,
 }
+
+crate::named!(Integrator, "integrator", { Euler => "euler", SemiImplicit => "semi-implicit" });
 
 /// Physical parameters of the cart-pole.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -8,6 +8,8 @@
 use std::collections::VecDeque;
 use std::fmt;
 
+use crate::named::Named;
+
 /// The four moves, in index order (the Q-table's column order).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Action {
@@ -29,36 +31,14 @@ pub const MOVE_REWARD: f64 = -1.0;
 /// Reward of a move into an obstacle or off the map.
 pub const BUMP_REWARD: f64 = -100.0;
 
+crate::named!(Action, "action", {
+    Up => "up",
+    Down => "down",
+    Right => "right",
+    Left => "left",
+});
+
 impl Action {
-    /// All actions in index order.
-    pub const ALL: [Action; 4] = [Action::Up, Action::Down, Action::Right, Action::Left];
-
-    /// Parses `up`, `down`, `right` or `left` (any case).
-    pub fn from_name(name: &str) -> Option<Action> {
-        match name.to_ascii_lowercase().as_str() {
-            "up" => Some(Action::Up),
-            "down" => Some(Action::Down),
-            "right" => Some(Action::Right),
-            "left" => Some(Action::Left),
-            _ => None,
-        }
-    }
-
-    /// The lower-case name.
-    pub fn name(self) -> &'static str {
-        match self {
-            Action::Up => "up",
-            Action::Down => "down",
-            Action::Right => "right",
-            Action::Left => "left",
-        }
-    }
-
-    /// The action with index `i` (0..4).
-    pub fn from_index(i: usize) -> Action {
-        Action::ALL[i]
-    }
-
     /// Row and column offsets of the move.
     pub fn delta(self) -> (isize, isize) {
         match self {
@@ -67,12 +47,6 @@ impl Action {
             Action::Right => (0, 1),
             Action::Left => (0, -1),
         }
-    }
-}
-
-impl fmt::Display for Action {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
     }
 }
 
@@ -235,6 +209,27 @@ impl GridMap {
         Ok(map)
     }
 
+    /// The map as an ASCII block, one line per row ending in a newline (the form
+    /// [`GridMap::parse`] reads).
+    pub fn to_ascii(&self) -> String {
+        let mut text = String::with_capacity((self.cols + 1) * self.rows);
+        for r in 0..self.rows {
+            for c in 0..self.cols {
+                text.push(if (r, c) == self.start {
+                    'S'
+                } else if (r, c) == self.goal {
+                    'G'
+                } else if self.is_obstacle(r, c) {
+                    '#'
+                } else {
+                    '.'
+                });
+            }
+            text.push('\n');
+        }
+        text
+    }
+
     /// Number of rows.
     pub fn rows(&self) -> usize {
         self.rows
@@ -302,7 +297,7 @@ impl GridMap {
             if (r, c) == self.goal {
                 return Some(d);
             }
-            for a in Action::ALL {
+            for &a in Action::ALL {
                 if let Some((nr, nc)) = self.neighbour(r, c, a) {
                     let s = self.state(nr, nc);
                     if dist[s] == u32::MAX {
@@ -326,7 +321,7 @@ impl GridMap {
         queue.push_back(self.start);
         while let Some((r, c)) = queue.pop_front() {
             let s = self.state(r, c);
-            for a in Action::ALL {
+            for &a in Action::ALL {
                 if let Some((nr, nc)) = self.neighbour(r, c, a) {
                     let n = self.state(nr, nc);
                     if dist[n] == u32::MAX {
@@ -363,7 +358,7 @@ impl GridWorld {
         for r in 0..map.rows {
             for c in 0..map.cols {
                 let s = map.state(r, c);
-                for a in Action::ALL {
+                for &a in Action::ALL {
                     let i = s * N_ACTIONS + a as usize;
                     match map.neighbour(r, c, a) {
                         Some((nr, nc)) => {
@@ -432,6 +427,7 @@ mod tests {
     #[test]
     fn paper_map_facts_from_spec() {
         let map = GridMap::paper();
+        assert_eq!(map.to_ascii(), PAPER_MAP);
         assert_eq!((map.rows(), map.cols()), (10, 10));
         assert_eq!(map.n_free(), 72);
         assert_eq!(map.start(), (9, 0));

@@ -7,88 +7,17 @@
 use rand::RngExt;
 use rayon::prelude::*;
 
-use crate::control::recovery::RECOVERY_STEPS;
+use crate::named::Named;
+
 use crate::spec::Task;
 use crate::stats::bootstrap::{
     BootstrapConfig, CodedSample, bca_interval, draw_indices, percentile_interval,
 };
 use crate::stats::compare::{holm, probability_of_improvement, seeds_for_power, welch_t_test};
 use crate::stats::{KaplanMeier, TimeToEvent, log_rank, t_interval, variance, wilson};
-use crate::sweep::Cell;
+use crate::sweep::{Cell, RunRecord};
 
-use super::data::RunRow;
-
-/// A time-to-event metric of a run.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Metric {
-    /// Column name in runs.csv.
-    pub name: &'static str,
-    /// Human label.
-    pub label: &'static str,
-    /// Unit of the values.
-    pub unit: &'static str,
-    /// The horizon: the budget (episodes) or the recovery test length (steps).
-    pub horizon: f64,
-}
-
-impl Metric {
-    /// The value of this metric in a row, `None` when censored.
-    pub fn value(&self, row: &RunRow) -> Option<u32> {
-        match self.name {
-            "e_conv" => row.e_conv,
-            "e_find" => row.e_find,
-            "recovery_2deg" => row.recovery_2deg,
-            _ => row.recovery_5deg,
-        }
-    }
-
-    /// The observation of a row: an event, or censored at the horizon.
-    pub fn observation(&self, row: &RunRow) -> TimeToEvent {
-        match self.value(row) {
-            Some(v) => TimeToEvent::event(f64::from(v)),
-            None => TimeToEvent::censored(self.horizon),
-        }
-    }
-}
-
-/// The metrics reported for `task` with a budget of `episodes`.
-pub fn metrics(task: Task, episodes: u32) -> Vec<Metric> {
-    let budget = f64::from(episodes);
-    let mut m = vec![
-        Metric {
-            name: "e_conv",
-            label: "episodes to convergence",
-            unit: "episodes",
-            horizon: budget,
-        },
-        Metric {
-            name: "e_find",
-            label: if task == Task::Gridworld {
-                "episodes to first optimal path"
-            } else {
-                "episodes to first successful evaluation"
-            },
-            unit: "episodes",
-            horizon: budget,
-        },
-    ];
-    if task != Task::Gridworld {
-        let horizon = RECOVERY_STEPS as f64;
-        m.push(Metric {
-            name: "recovery_2deg",
-            label: "impulse recovery steps (2° band)",
-            unit: "steps",
-            horizon,
-        });
-        m.push(Metric {
-            name: "recovery_5deg",
-            label: "impulse recovery steps (5° band)",
-            unit: "steps",
-            horizon,
-        });
-    }
-    m
-}
+use super::metric::Metric;
 
 /// A number with its interval (NaN where undefined).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -102,7 +31,8 @@ pub struct Interval {
 }
 
 impl Interval {
-    fn nan() -> Self {
+    /// An undefined number.
+    pub fn nan() -> Self {
         Interval {
             value: f64::NAN,
             lo: f64::NAN,
@@ -143,6 +73,8 @@ pub struct Comparison {
     pub baseline_id: usize,
     /// The metric.
     pub metric: Metric,
+    /// Its horizon.
+    pub horizon: f64,
     /// Pairs compared.
     pub n_pairs: u64,
     /// KM median supervised − baseline, paired bootstrap percentile interval (NaN where a median
@@ -170,7 +102,7 @@ pub struct AaCheck {
     /// The cell split.
     pub cell_id: usize,
     /// The metric tested.
-    pub metric: &'static str,
+    pub metric: Metric,
     /// Random half splits.
     pub splits: u32,
     /// Splits with log-rank p < 0.05.
@@ -184,7 +116,9 @@ pub struct AaCheck {
 pub struct Analysis {
     /// Metrics, in report order.
     pub metrics: Vec<Metric>,
-    /// summaries[cell][metric].
+    /// Their horizons.
+    pub horizons: Vec<f64>,
+    /// `summaries[cell][metric]`.
     pub summaries: Vec<Vec<MetricSummary>>,
     /// Comparisons, by supervised cell then metric.
     pub comparisons: Vec<Comparison>,
@@ -199,7 +133,7 @@ fn median_value(km: &KaplanMeier) -> f64 {
 /// Summarises `obs` (one cell, one metric).
 pub fn summarise(
     obs: &[TimeToEvent],
-    metric: &Metric,
+    horizon: f64,
     cfg: &BootstrapConfig,
     key: &str,
 ) -> MetricSummary {
@@ -213,7 +147,7 @@ pub fn summarise(
         lo: median_lo.unwrap_or(f64::NAN),
         hi: median_hi.unwrap_or(f64::NAN),
     };
-    let tau = metric.horizon;
+    let tau = horizon;
     let rmst_hat = km.restricted_mean(tau);
     let fraction = n_observed as f64 / n as f64;
 
@@ -345,12 +279,12 @@ pub fn compare(
     ids: (usize, usize),
     sup: &[TimeToEvent],
     base: &[TimeToEvent],
-    metric: &Metric,
+    (metric, horizon): (Metric, f64),
     cfg: &BootstrapConfig,
 ) -> Comparison {
-    let key = format!("cell={};baseline={};metric={}", ids.0, ids.1, metric.name);
+    let key = format!("cell={};baseline={};metric={}", ids.0, ids.1, metric.name());
     let n = sup.len();
-    let tau = metric.horizon;
+    let tau = horizon;
     let (km_s, km_b) = (KaplanMeier::fit(sup), KaplanMeier::fit(base));
     let delta_median_hat = median_value(&km_s) - median_value(&km_b);
     let delta_rmst_hat = km_s.restricted_mean(tau) - km_b.restricted_mean(tau);
@@ -442,7 +376,8 @@ pub fn compare(
     Comparison {
         cell_id: ids.0,
         baseline_id: ids.1,
-        metric: *metric,
+        metric,
+        horizon,
         n_pairs: n as u64,
         delta_median,
         delta_rmst,
@@ -491,24 +426,23 @@ pub fn aa_check(
     )
 }
 
-/// The baseline of each supervised cell: the cell with the same ε, α, γ and f = 0.
+/// The baseline of a supervised cell: the cell with the same ε, α, γ and f = 0.
 pub fn baseline_of(cells: &[Cell], cell: &Cell) -> Option<usize> {
-    cells
-        .iter()
-        .find(|c| {
-            c.is_baseline()
-                && c.epsilon == cell.epsilon
-                && c.alpha == cell.alpha
-                && c.gamma == cell.gamma
-        })
-        .map(|c| c.id)
+    cells.iter().find(|c| cell.has_baseline(c)).map(|c| c.id)
 }
 
 /// Observations of `metric` for `cell`, ordered by replicate.
-pub fn cell_observations(rows: &[RunRow], cell: usize, metric: &Metric) -> Vec<TimeToEvent> {
-    let mut mine: Vec<&RunRow> = rows.iter().filter(|r| r.cell_id == cell).collect();
+pub fn cell_observations(
+    runs: &[RunRecord],
+    cell: usize,
+    metric: Metric,
+    horizon: f64,
+) -> Vec<TimeToEvent> {
+    let mut mine: Vec<&RunRecord> = runs.iter().filter(|r| r.cell_id == cell).collect();
     mine.sort_by_key(|r| r.replicate);
-    mine.iter().map(|r| metric.observation(r)).collect()
+    mine.iter()
+        .map(|r| metric.observation(r, horizon))
+        .collect()
 }
 
 /// Runs every analysis of a sweep.
@@ -516,17 +450,19 @@ pub fn analyse(
     task: Task,
     episodes: u32,
     cells: &[Cell],
-    rows: &[RunRow],
+    runs: &[RunRecord],
     cfg: &BootstrapConfig,
     aa_splits: u32,
 ) -> Analysis {
-    let metrics = metrics(task, episodes);
+    let metrics = Metric::for_task(task);
+    let horizons: Vec<f64> = metrics.iter().map(|m| m.horizon(episodes)).collect();
     let observations: Vec<Vec<Vec<TimeToEvent>>> = cells
         .iter()
         .map(|c| {
             metrics
                 .iter()
-                .map(|m| cell_observations(rows, c.id, m))
+                .zip(&horizons)
+                .map(|(&m, &h)| cell_observations(runs, c.id, m, h))
                 .collect()
         })
         .collect();
@@ -538,9 +474,9 @@ pub fn analyse(
         .map(|&(c, m)| {
             summarise(
                 &observations[c][m],
-                &metrics[m],
+                horizons[m],
                 cfg,
-                &format!("cell={c};metric={}", metrics[m].name),
+                &format!("cell={c};metric={}", metrics[m].name()),
             )
         })
         .collect();
@@ -565,7 +501,7 @@ pub fn analyse(
                 (c, b),
                 &observations[c][m],
                 &observations[b][m],
-                &metrics[m],
+                (metrics[m], horizons[m]),
                 cfg,
             )
         })
@@ -595,11 +531,11 @@ pub fn analyse(
                 &obs[m],
                 aa_splits,
                 cfg,
-                &format!("cell={};metric={}", c.id, metrics[m].name),
+                &format!("cell={};metric={}", c.id, metrics[m].name()),
             );
             Some(AaCheck {
                 cell_id: c.id,
-                metric: metrics[m].name,
+                metric: metrics[m],
                 splits: aa_splits,
                 false_positives: hits,
                 rate,
@@ -607,6 +543,7 @@ pub fn analyse(
         });
     Analysis {
         metrics,
+        horizons,
         summaries,
         comparisons,
         aa,

@@ -1,9 +1,9 @@
 //! Supervisors and the rule that mixes their advice into the learner's choice (SPEC §2).
 //!
 //! * [`WaypointSet`]: a human marks waypoint cells of the grid world with a preferred action;
-//!   advice enters in [`AdviceMode::Override`] mode.
+//!   advice *overrides* the learner's choice there with probability f.
 //! * The LQ controller ([`crate::control::LqController`]) advises the cart-pole near upright;
-//!   advice enters in [`AdviceMode::Explore`] mode.
+//!   advice replaces the random action of an *exploration* step with probability f.
 //!
 //! The supervisor fraction f ∈ [0, 1] is how much of the advice the agent receives; f = 0 is
 //! plain Q-learning.
@@ -15,17 +15,6 @@ use rand::Rng;
 use crate::agent::Chance;
 
 use crate::env::gridworld::{Action, GridMap};
-
-/// How advice enters the choice of action.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum AdviceMode {
-    /// In an advised state the advised action is taken with probability f, otherwise the usual
-    /// ε-greedy choice (waypoints).
-    Override,
-    /// On an exploration step in an advised state the advised action is taken with probability
-    /// f, otherwise a uniformly random action (LQ).
-    Explore,
-}
 
 /// Marker for "no advice in this state" in a per-state advice table.
 pub const NO_ADVICE: u8 = u8::MAX;

@@ -1,17 +1,9 @@
-//! Cells (one combination of the swept values) and how one replicate of a cell is run.
+//! Cells: one combination of the swept values, in a pinned order.
 
 use std::fmt::Write as _;
 
-use crate::agent::AgentParams;
-use crate::control::lq::{LqController, design};
-use crate::env::boxes::Boxes;
-use crate::env::gridworld::GridWorld;
-use crate::error::{Error, Result};
-use crate::seed::{RunSeeds, stable_key};
-use crate::spec::{Spec, Task};
-use crate::train::{CartPoleEpisode, CartPoleTraining, GridEpisode, GridTraining};
-
-use super::curve::CurveAccumulator;
+use crate::named::Named;
+use crate::spec::{Axis, Spec, Task};
 
 /// One combination of swept values. A cell with `supervisor_fraction = 0` is an unsupervised
 /// baseline and has no waypoints.
@@ -37,7 +29,27 @@ impl Cell {
         self.supervisor_fraction == 0.0
     }
 
+    /// The value of a numeric `axis` (NaN for the waypoints axis).
+    pub fn number(&self, axis: Axis) -> f64 {
+        match axis {
+            Axis::Epsilon => self.epsilon,
+            Axis::Alpha => self.alpha,
+            Axis::Gamma => self.gamma,
+            Axis::SupervisorFraction => self.supervisor_fraction,
+            Axis::Waypoints => f64::NAN,
+        }
+    }
+
+    /// The value of `axis` as text, as CSV columns and labels show it (empty: no waypoints).
+    pub fn value_text(&self, axis: Axis) -> String {
+        match axis {
+            Axis::Waypoints => self.waypoints.clone().unwrap_or_default(),
+            numeric => self.number(numeric).to_string(),
+        }
+    }
+
     /// The canonical text of the cell's parameters (hashed into the supervisor stream's seed).
+    /// Changing it changes every supervised result.
     pub fn key_text(&self, task: Task) -> String {
         let mut s = String::new();
         let _ = write!(
@@ -63,15 +75,23 @@ impl Cell {
         }
     }
 
-    fn same_values(&self, other: &Cell) -> bool {
-        self.epsilon == other.epsilon
-            && self.alpha == other.alpha
-            && self.gamma == other.gamma
-            && self.supervisor_fraction == other.supervisor_fraction
-            && self.waypoints == other.waypoints
+    /// Whether `other` has the same values (ids aside).
+    pub fn same_values(&self, other: &Cell) -> bool {
+        Axis::ALL.iter().all(|&a| match a {
+            Axis::Waypoints => self.waypoints == other.waypoints,
+            numeric => self.number(numeric) == other.number(numeric),
+        })
     }
 
-    /// A short label for tables and legends, e.g. `ε=0.1 f=1 paper`.
+    /// Whether `baseline` is this cell's baseline: f = 0 and the same ε, α and γ.
+    pub fn has_baseline(&self, baseline: &Cell) -> bool {
+        baseline.is_baseline()
+            && [Axis::Epsilon, Axis::Alpha, Axis::Gamma]
+                .iter()
+                .all(|&a| self.number(a) == baseline.number(a))
+    }
+
+    /// A short label for tables and legends, e.g. `ε=0.1 α=1 γ=0.95 f=1 paper`.
     pub fn label(&self) -> String {
         let mut s = format!(
             "ε={} α={} γ={} f={}",
@@ -88,21 +108,25 @@ impl Cell {
 /// not list it. Order: ε, α, γ, f, waypoints (the last varies fastest); a baseline comes just
 /// before the first cell that needs it.
 pub fn expand(spec: &Spec) -> Vec<Cell> {
-    let a = &spec.agent.params;
-    let one = |axis: &Option<Vec<f64>>, default: f64| axis.clone().unwrap_or_else(|| vec![default]);
-    let epsilons = one(&spec.axes.epsilon, a.epsilon);
-    let alphas = one(&spec.axes.alpha, a.alpha);
-    let gammas = one(&spec.axes.gamma, a.gamma);
-    let fractions = one(
-        &spec.axes.supervisor_fraction,
-        spec.agent.supervisor_fraction,
+    let numbers = |axis: Axis| {
+        spec.axes
+            .numbers(axis)
+            .map_or_else(|| vec![axis.agent_value(&spec.agent)], <[f64]>::to_vec)
+    };
+    let (epsilons, alphas, gammas, fractions) = (
+        numbers(Axis::Epsilon),
+        numbers(Axis::Alpha),
+        numbers(Axis::Gamma),
+        numbers(Axis::SupervisorFraction),
     );
     let waypoint_sets: Vec<Option<String>> = match spec.task {
         Task::Gridworld => spec
             .axes
-            .waypoints
-            .clone()
-            .unwrap_or_else(|| vec![spec.gridworld.waypoints.clone()])
+            .names(Axis::Waypoints)
+            .map_or_else(
+                || vec![spec.gridworld.waypoints.clone()],
+                <[String]>::to_vec,
+            )
             .into_iter()
             .map(Some)
             .collect(),
@@ -140,225 +164,14 @@ pub fn expand(spec: &Spec) -> Vec<Cell> {
     cells
 }
 
-/// The metrics of one run: one row of `runs.csv`.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct RunRecord {
-    /// `cell_id * replicates + replicate`.
-    pub run_id: u64,
-    /// The cell.
-    pub cell_id: usize,
-    /// Replicate index within the cell.
-    pub replicate: u32,
-    /// The replicate's seed (from the master seed and the replicate).
-    pub seed: u64,
-    /// Episodes in the budget.
-    pub episodes: u32,
-    /// Episodes to convergence; `None` = censored at the budget.
-    pub e_conv: Option<u32>,
-    /// First optimal (grid) or successful (cart-pole) evaluation; `None` = censored.
-    pub e_find: Option<u32>,
-    /// Training steps.
-    pub total_steps: u64,
-    /// Cart-pole only: the trained policy's recovery metrics.
-    pub cartpole: Option<CartPoleRecord>,
-}
-
-/// The cart-pole part of a run record.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct CartPoleRecord {
-    /// Recovery steps at 2°; `None` = never.
-    pub recovery_2deg: Option<u32>,
-    /// Recovery steps at 5°; `None` = never.
-    pub recovery_5deg: Option<u32>,
-    /// The pole fell or the cart left the track after the impulse.
-    pub perturbation_failed: bool,
-    /// Steps in U of the last greedy evaluation.
-    pub final_steps_upright: u32,
-    /// Longest run in U of the last greedy evaluation.
-    pub final_longest_upright: u32,
-}
-
-/// Everything a sweep needs to run any replicate of any cell, built once.
-#[derive(Debug, Clone)]
-pub struct Experiment {
-    spec: Spec,
-    cells: Vec<Cell>,
-    world: Option<GridWorld>,
-    advice: Vec<(String, Vec<u8>)>,
-    boxes: Option<Boxes>,
-    lq: Option<LqController>,
-}
-
-impl Experiment {
-    /// Prepares the worlds, advice tables, boxes and LQ design of `spec`.
-    pub fn new(spec: Spec) -> Result<Experiment> {
-        let cells = expand(&spec);
-        let mut experiment = Experiment {
-            cells,
-            world: None,
-            advice: Vec::new(),
-            boxes: None,
-            lq: None,
-            spec,
-        };
-        match experiment.spec.task {
-            Task::Gridworld => {
-                let map = experiment.spec.gridworld.map.clone();
-                for (name, set) in &experiment.spec.waypoint_sets {
-                    if let Ok(table) = set.advice_table(&map) {
-                        experiment.advice.push((name.clone(), table));
-                    }
-                }
-                experiment.world = Some(GridWorld::new(map));
-            }
-            Task::CartpoleSwingup | Task::CartpoleBalance => {
-                let params = experiment.spec.cartpole.params;
-                let d = design(&params, &experiment.spec.lq)
-                    .map_err(|e| Error::Input(format!("LQ design: {e}")))?;
-                experiment.lq = Some(LqController::new(&d, params.force_magnitude));
-                experiment.boxes = Some(experiment.spec.cartpole.boxes());
-            }
-        }
-        Ok(experiment)
-    }
-
-    /// The spec.
-    pub fn spec(&self) -> &Spec {
-        &self.spec
-    }
-
-    /// The cells, in order.
-    pub fn cells(&self) -> &[Cell] {
-        &self.cells
-    }
-
-    /// Total runs: cells × replicates.
-    pub fn n_runs(&self) -> u64 {
-        self.cells.len() as u64 * u64::from(self.spec.replicates)
-    }
-
-    /// The cell and replicate of `run_id`.
-    pub fn locate(&self, run_id: u64) -> (&Cell, u32) {
-        let r = u64::from(self.spec.replicates);
-        (&self.cells[(run_id / r) as usize], (run_id % r) as u32)
-    }
-
-    /// The seeds of replicate `replicate` of `cell`.
-    pub fn seeds(&self, cell: &Cell, replicate: u32) -> RunSeeds {
-        RunSeeds::derive(
-            self.spec.seed,
-            u64::from(replicate),
-            stable_key(&cell.key_text(self.spec.task)),
-        )
-    }
-
-    fn agent(&self, cell: &Cell) -> AgentParams {
-        AgentParams {
-            alpha: cell.alpha,
-            gamma: cell.gamma,
-            epsilon: cell.epsilon,
-            q_init: self.spec.agent.params.q_init,
-        }
-    }
-
-    /// The grid-world training of `cell`.
-    pub fn grid_training(&self, cell: &Cell) -> Option<GridTraining<'_>> {
-        let world = self.world.as_ref()?;
-        let advice: &[u8] = match &cell.waypoints {
-            Some(name) if !cell.is_baseline() => self
-                .advice
-                .iter()
-                .find(|(n, _)| n == name)
-                .map(|(_, t)| t.as_slice())
-                .unwrap_or(&[]),
-            _ => &[],
-        };
-        let g = &self.spec.gridworld;
-        Some(GridTraining {
-            world,
-            advice,
-            agent: self.agent(cell),
-            supervisor_fraction: cell.supervisor_fraction,
-            episodes: self.spec.episodes,
-            max_steps: g.max_steps,
-            eval_max_steps: g.eval_max_steps,
-            bootstrap: self.spec.agent.bootstrap,
-        })
-    }
-
-    /// The cart-pole training of `cell`.
-    pub fn cartpole_training(&self, cell: &Cell) -> Option<CartPoleTraining<'_>> {
-        let task = self.spec.task.cartpole()?;
-        Some(CartPoleTraining {
-            params: self.spec.cartpole.params,
-            boxes: self.boxes.as_ref()?,
-            task,
-            agent: self.agent(cell),
-            supervisor: if cell.is_baseline() { None } else { self.lq },
-            supervisor_fraction: cell.supervisor_fraction,
-            episodes: self.spec.episodes,
-            max_steps: self.spec.cartpole_max_steps(task),
-            eval_every: self.spec.cartpole.eval_every,
-        })
-    }
-
-    /// The learning-curve metrics of this task, in `curves.csv` order.
-    pub fn curve_metrics(&self) -> &'static [&'static str] {
-        match self.spec.task {
-            Task::Gridworld => &["steps"],
-            _ => &["steps_upright", "longest_upright"],
-        }
-    }
-
-    /// Runs `run_id`, filling `curve` (one accumulator per curve metric).
-    pub fn run(&self, run_id: u64, curves: &mut [CurveAccumulator]) -> RunRecord {
-        let (cell, replicate) = self.locate(run_id);
-        let seeds = self.seeds(cell, replicate);
-        let mut record = RunRecord {
-            run_id,
-            cell_id: cell.id,
-            replicate,
-            seed: seeds.replicate,
-            episodes: self.spec.episodes,
-            e_conv: None,
-            e_find: None,
-            total_steps: 0,
-            cartpole: None,
-        };
-        if let Some(training) = self.grid_training(cell) {
-            let outcome = training.run(&seeds, |e: &GridEpisode| {
-                curves[0].push(f64::from(e.steps));
-            });
-            record.e_conv = outcome.e_conv;
-            record.e_find = outcome.e_find;
-            record.total_steps = outcome.total_steps;
-        } else if let Some(training) = self.cartpole_training(cell) {
-            let outcome = training.run(&seeds, |e: &CartPoleEpisode| {
-                curves[0].push(f64::from(e.training.steps_upright));
-                curves[1].push(f64::from(e.training.longest_upright));
-            });
-            record.e_conv = outcome.e_conv;
-            record.e_find = outcome.e_find;
-            record.total_steps = outcome.total_steps;
-            record.cartpole = Some(CartPoleRecord {
-                recovery_2deg: outcome.recovery.steps_2deg,
-                recovery_5deg: outcome.recovery.steps_5deg,
-                perturbation_failed: outcome.recovery.failed,
-                final_steps_upright: outcome.final_evaluation.steps_upright,
-                final_longest_upright: outcome.final_evaluation.longest_upright,
-            });
-        }
-        record
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::spec::Section;
     use std::path::Path;
 
     fn spec(text: &str) -> Spec {
-        Spec::parse(text, Path::new("t.toml"), &Spec::ALL_SECTIONS).unwrap()
+        Spec::parse(text, Path::new("t.toml"), &Section::ALL, &[]).unwrap()
     }
 
     #[test]
@@ -385,5 +198,16 @@ mod tests {
         let cells = expand(&s);
         assert_eq!(cells.len(), 3);
         assert!(cells[0].is_baseline());
+        assert!(cells[1].has_baseline(&cells[0]));
+    }
+
+    #[test]
+    fn the_cell_key_text_is_pinned() {
+        let s = spec("[sweep]\nsupervisor_fraction = [0.0, 1.0]\n");
+        let cells = expand(&s);
+        assert_eq!(
+            cells[1].key_text(Task::Gridworld),
+            "task=gridworld;epsilon=0.1;alpha=1.0;gamma=0.95;supervisor_fraction=1.0;waypoints=paper"
+        );
     }
 }

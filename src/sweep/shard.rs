@@ -1,16 +1,19 @@
 //! Shards: `--shard K/N` runs the runs whose id ≡ K (mod N) — a deterministic, balanced subset —
-//! into `shards/` of a shared output directory; `srl-sweep merge DIR` checks the set and writes
-//! the same `runs.csv` an unsharded run writes.
+//! into `shards/` of a shared output directory; [`merge`] checks the set and writes the same
+//! `runs.csv` an unsharded run writes.
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use crate::error::{Error, Result};
-use crate::report::write_atomic;
+use crate::files::write_atomic;
+use crate::spec::canonical;
 
-use super::cell::Experiment;
-use super::output::{LedgerEntry, read_ledger, runs_csv};
-use super::runner::{Timing, finalize, manifest_json, recorded_experiment, spec_hash};
+use super::dir::SweepDir;
+use super::experiment::Experiment;
+use super::finalize::{Timing, finalize, manifest_json};
+use super::ledger::{LedgerEntry, read_ledger};
+use super::outputs::runs_csv;
 
 /// One shard of a sweep.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -52,57 +55,46 @@ impl Shard {
         run_id % self.n == self.k
     }
 
-    /// `DIR/shards`.
-    pub fn dir(&self, out: &Path) -> PathBuf {
-        out.join("shards")
-    }
-
     fn stem(&self) -> String {
         format!("shard-{}-of-{}", self.k, self.n)
     }
 
     /// The shard's append-only ledger.
-    pub fn ledger_path(&self, out: &Path) -> PathBuf {
-        self.dir(out).join(format!("{}.jsonl", self.stem()))
+    pub fn ledger_path(&self, dir: &SweepDir) -> PathBuf {
+        dir.shards_dir().join(format!("{}.jsonl", self.stem()))
     }
 
     /// The shard's rows of runs.csv, written when it completes.
-    pub fn csv_path(&self, out: &Path) -> PathBuf {
-        self.dir(out).join(format!("{}.csv", self.stem()))
+    pub fn csv_path(&self, dir: &SweepDir) -> PathBuf {
+        dir.shards_dir().join(format!("{}.csv", self.stem()))
     }
 
-    /// The shard's manifest.
-    pub fn manifest_path(&self, out: &Path) -> PathBuf {
-        self.dir(out).join(format!("{}.json", self.stem()))
+    /// The shard's manifest, written when it completes.
+    pub fn manifest_path(&self, dir: &SweepDir) -> PathBuf {
+        dir.shards_dir().join(format!("{}.json", self.stem()))
     }
 
     /// Removes this shard's files (`--force`).
-    pub fn remove_files(&self, out: &Path) -> Result<()> {
+    pub fn remove_files(&self, dir: &SweepDir) -> Result<()> {
         for p in [
-            self.ledger_path(out),
-            self.csv_path(out),
-            self.manifest_path(out),
+            self.ledger_path(dir),
+            self.csv_path(dir),
+            self.manifest_path(dir),
         ] {
-            if let Err(e) = std::fs::remove_file(&p) {
-                if e.kind() != std::io::ErrorKind::NotFound {
-                    return Err(Error::io(format!("removing {}", p.display()), e));
-                }
+            if let Err(e) = std::fs::remove_file(&p)
+                && e.kind() != std::io::ErrorKind::NotFound
+            {
+                return Err(Error::io(format!("removing {}", p.display()), e));
             }
         }
         Ok(())
     }
 
     /// Writes the completed shard's CSV and manifest.
-    pub fn finish(
-        &self,
-        out: &Path,
-        experiment: &Experiment,
-        ledger: &Path,
-        timing: &Timing,
-    ) -> Result<()> {
-        let entries = read_ledger(ledger)?.entries;
+    pub fn finish(&self, dir: &SweepDir, experiment: &Experiment, timing: &Timing) -> Result<()> {
+        let entries = read_ledger(&self.ledger_path(dir))?.entries;
         let mine: Vec<&LedgerEntry> = entries.values().collect();
-        write_atomic(&self.csv_path(out), &runs_csv(experiment, &mine)?)?;
+        write_atomic(&self.csv_path(dir), &runs_csv(experiment, &mine)?)?;
         let steps = mine.iter().map(|e| e.record.total_steps).sum();
         let manifest = manifest_json(
             experiment,
@@ -111,15 +103,24 @@ impl Shard {
             steps,
             Some((self.k, self.n)),
         );
-        write_atomic(&self.manifest_path(out), manifest.as_bytes())
+        write_atomic(&self.manifest_path(dir), manifest.as_bytes())
     }
 }
 
-/// `srl-sweep merge DIR`.
-pub fn merge(dir: &Path) -> Result<()> {
-    let experiment = recorded_experiment(dir)?;
-    let hash = spec_hash(experiment.spec());
-    let shards_dir = dir.join("shards");
+/// What [`merge`] did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Merged {
+    /// Shards merged.
+    pub shards: u64,
+    /// Runs written.
+    pub runs: u64,
+}
+
+/// Checks the completed shards of `dir` and writes its runs.csv, curves.csv and manifest.json.
+pub fn merge(dir: &SweepDir) -> Result<Merged> {
+    let experiment = dir.recorded_experiment()?;
+    let hash = canonical::hash(experiment.spec());
+    let shards_dir = dir.shards_dir();
     let listing = std::fs::read_dir(&shards_dir)
         .map_err(|e| Error::Input(format!("{}: cannot list shards: {e}", shards_dir.display())))?;
     let mut found: BTreeMap<u64, Vec<Shard>> = BTreeMap::new();
@@ -204,14 +205,15 @@ pub fn merge(dir: &Path) -> Result<()> {
         let missing = (0..total).find(|id| !all.contains_key(id)).unwrap_or(0);
         return Err(Error::Input(format!(
             "{}: {} of {total} runs are present (first missing: run {missing}, shard {}/{n}); resume that shard with --resume",
-            dir.display(),
+            dir.root().display(),
             all.len(),
             missing % n
         )));
     }
+    let now = std::time::SystemTime::now();
     let timing = Timing {
-        start_time: std::time::SystemTime::now(),
-        end_time: std::time::SystemTime::now(),
+        start_time: now,
+        end_time: now,
         wall_seconds: 0.0,
         runs_this_invocation: 0,
         env_steps_this_invocation: 0,
@@ -219,11 +221,10 @@ pub fn merge(dir: &Path) -> Result<()> {
     };
     let entries: Vec<&LedgerEntry> = all.values().collect();
     finalize(dir, &experiment, &entries, &timing, false)?;
-    eprintln!(
-        "merged {n} shards: {total} runs into {}",
-        dir.join("runs.csv").display()
-    );
-    crate::cli::report(dir, false, None)
+    Ok(Merged {
+        shards: n,
+        runs: total,
+    })
 }
 
 #[cfg(test)]

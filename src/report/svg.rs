@@ -1,13 +1,13 @@
-//! SVG figures (plotters). Every figure has a title, labelled axes with units and a legend, and
-//! is rendered to a string first and written atomically. Text sizes are estimated without font
-//! files, so the bytes are the same on every machine.
+//! The SVG renderer (plotters): draws a [`Chart`] and returns its bytes; it computes nothing.
+//! Every figure has a title, labelled axes with units and a legend. Text sizes are estimated
+//! without font files, so the bytes are the same on every machine.
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use crate::error::{Error, Result};
 
-use super::write_atomic;
+use super::model::{BandSeries, Chart, Distribution, LegendPlace};
 
 /// The palette (Tableau 10), in series order.
 pub const PALETTE: [RGBColor; 8] = [
@@ -55,10 +55,7 @@ fn fail<E: std::fmt::Display>(what: &str) -> impl FnOnce(E) -> Error + '_ {
     move |e| Error::Failed(format!("drawing {what}: {e}"))
 }
 
-fn render(
-    path: &std::path::Path,
-    draw: impl FnOnce(&DrawingArea<SVGBackend<'_>, Shift>) -> Result<()>,
-) -> Result<()> {
+fn render(draw: impl FnOnce(&DrawingArea<SVGBackend<'_>, Shift>) -> Result<()>) -> Result<String> {
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
@@ -66,15 +63,56 @@ fn render(
         draw(&root)?;
         root.present().map_err(fail("the figure"))?;
     }
-    write_atomic(path, svg.as_bytes())
+    Ok(svg)
 }
 
-/// One line with a band: points (x, centre, lower, upper).
-pub struct BandSeries {
-    /// Legend label.
-    pub label: String,
-    /// Points in x order.
-    pub points: Vec<(f64, f64, f64, f64)>,
+/// The SVG text of `chart`.
+pub fn svg(chart: &Chart) -> Result<String> {
+    match chart {
+        Chart::Bands {
+            title,
+            x_label,
+            y_label,
+            series,
+        } => band_chart(title, x_label, y_label, series),
+        Chart::Distribution {
+            title,
+            y_label,
+            horizon,
+            cells,
+        } => distribution_chart(title, y_label, *horizon, cells),
+        Chart::HeatMap {
+            title,
+            x_name,
+            x_labels,
+            y_name,
+            y_labels,
+            values,
+            value_name,
+            undefined_text,
+        } => heat_map(
+            title,
+            (x_name, x_labels),
+            (y_name, y_labels),
+            values,
+            value_name,
+            undefined_text,
+        ),
+        Chart::Lines {
+            title,
+            x_label,
+            y_label,
+            series,
+            reference_lines,
+            legend,
+        } => {
+            let position = match legend {
+                LegendPlace::LowerRight => SeriesLabelPosition::LowerRight,
+                LegendPlace::UpperRight => SeriesLabelPosition::UpperRight,
+            };
+            line_chart(title, (x_label, y_label), series, reference_lines, position)
+        }
+    }
 }
 
 /// The data range of `series` (x and y), with 5% padding on y.
@@ -105,15 +143,9 @@ fn bounds(series: &[BandSeries]) -> (f64, f64, f64, f64) {
     (x0, x1, y0 - pad, y1 + pad)
 }
 
-/// Lines with 95% bands, e.g. learning curves (paper Fig. 3/4, 6/7).
-pub fn band_chart(
-    path: &std::path::Path,
-    title: &str,
-    x_label: &str,
-    y_label: &str,
-    series: &[BandSeries],
-) -> Result<()> {
-    render(path, |root| {
+/// Lines with bands, e.g. learning curves (paper Fig. 3/4, 6/7).
+fn band_chart(title: &str, x_label: &str, y_label: &str, series: &[BandSeries]) -> Result<String> {
+    render(|root| {
         let (x0, x1, y0, y1) = bounds(series);
         let mut chart = ChartBuilder::on(root)
             .caption(title, (FONT, 22))
@@ -170,44 +202,16 @@ pub fn band_chart(
     })
 }
 
-/// Turns a Kaplan–Meier curve (time, S, lower, upper) into the step function of
-/// "fraction with the event by t" = 1 − S and its band, from 0 to `horizon`.
-pub fn km_steps(curve: &[(f64, f64, f64, f64)], horizon: f64) -> Vec<(f64, f64, f64, f64)> {
-    let mut points = vec![(0.0, 0.0, 0.0, 0.0)];
-    let mut last = (0.0, 0.0, 0.0);
-    for &(t, s, lo, hi) in curve {
-        if t > horizon {
-            break;
-        }
-        points.push((t, last.0, last.1, last.2));
-        last = (1.0 - s, 1.0 - hi, 1.0 - lo);
-        points.push((t, last.0, last.1, last.2));
-    }
-    points.push((horizon, last.0, last.1, last.2));
-    points
-}
-
-/// One cell's distribution for [`distribution_chart`].
-pub struct Distribution {
-    /// Legend / axis label.
-    pub label: String,
-    /// Observed values, sorted.
-    pub observed: Vec<f64>,
-    /// Runs censored (never observed within the horizon).
-    pub censored: u64,
-}
-
 /// Box plots (quartiles, median, 5th–95th percentile whiskers) of the observed values per cell,
 /// with the number censored written above each box.
-pub fn distribution_chart(
-    path: &std::path::Path,
+fn distribution_chart(
     title: &str,
     y_label: &str,
     horizon: f64,
     cells: &[Distribution],
-) -> Result<()> {
+) -> Result<String> {
     use crate::stats::quantile;
-    render(path, |root| {
+    render(|root| {
         let n = cells.len().max(1);
         let mut chart = ChartBuilder::on(root)
             .caption(title, (FONT, 22))
@@ -302,19 +306,15 @@ pub fn distribution_chart(
 }
 
 /// A heat map of `values[y][x]` (NaN = undefined, drawn grey with `undefined_text`).
-#[allow(clippy::too_many_arguments)]
-pub fn heat_map(
-    path: &std::path::Path,
+fn heat_map(
     title: &str,
-    x_name: &str,
-    x_labels: &[String],
-    y_name: &str,
-    y_labels: &[String],
+    (x_name, x_labels): (&str, &[String]),
+    (y_name, y_labels): (&str, &[String]),
     values: &[Vec<f64>],
     value_name: &str,
     undefined_text: &str,
-) -> Result<()> {
-    render(path, |root| {
+) -> Result<String> {
+    render(|root| {
         let (nx, ny) = (x_labels.len().max(1), y_labels.len().max(1));
         let finite: Vec<f64> = values
             .iter()
@@ -413,16 +413,15 @@ pub fn heat_map(
 /// A plain line chart (no bands): the impulse responses of Fig. 8 and 9.
 /// `reference_lines` are dashed horizontal lines; only those with a non-empty label get a legend
 /// entry.
-pub fn line_chart(
-    path: &std::path::Path,
+fn line_chart(
     title: &str,
     axes: (&str, &str),
     series: &[(String, Vec<(f64, f64)>)],
-    reference_lines: &[(f64, &str)],
+    reference_lines: &[(f64, String)],
     legend: SeriesLabelPosition,
-) -> Result<()> {
+) -> Result<String> {
     let (x_label, y_label) = axes;
-    render(path, |root| {
+    render(|root| {
         let (mut y0, mut y1, mut x1) = (f64::INFINITY, f64::NEG_INFINITY, 1.0f64);
         for (_, pts) in series {
             for &(x, y) in pts {
@@ -457,7 +456,8 @@ pub fn line_chart(
             .y_label_formatter(&|y| tick(*y))
             .draw()
             .map_err(fail("the axes"))?;
-        for &(y, label) in reference_lines {
+        for (y, label) in reference_lines {
+            let (y, label) = (*y, label.as_str());
             let grey = RGBColor(120, 120, 120);
             let drawn = chart
                 .draw_series(DashedLineSeries::new(

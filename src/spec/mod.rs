@@ -1,0 +1,560 @@
+//! The experiment spec: a TOML file read into typed, validated values (README "Spec files").
+//!
+//! Reading TOML by hand, rather than with `serde` derive, lets the reader report *every* problem
+//! at once, each at its `path:line:column` (cargo-deny chose the same with toml-span). It happens
+//! in three passes:
+//!
+//! 1. [`document`]: the file and any command-line overrides become one tree of values that
+//!    remember where they were written;
+//! 2. `read`: one line per key through the [`table::TableHelper`], which checks
+//!    types and ranges, records where each value was written and reports unknown keys;
+//! 3. `validate`: the checks that relate values to each other (axes, waypoint sets, edges).
+//!
+//! Checks that need the whole experiment (the LQ design, the run-count limit) run when the
+//! experiment is built, positioned through the same record of locations.
+//!
+//! Each problem is tagged with its table, so commands that read only some tables (`lq`,
+//! `rollout`, `train`) ignore problems elsewhere.
+
+pub mod canonical;
+pub mod document;
+mod read;
+pub mod table;
+mod validate;
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use crate::agent::AgentParams;
+use crate::control::lq::{LqDesign, LqWeights, design};
+use crate::env::boxes::{BalanceEdges, Boxes, SwingUpEdges};
+use crate::env::cartpole::CartPoleParams;
+use crate::env::gridworld::GridMap;
+use crate::error::{Diagnostic, Diagnostics};
+use crate::named::Named;
+use crate::supervisor::WaypointSet;
+use crate::train::{Bootstrap, CartPoleTask};
+
+pub use document::Override;
+use document::{Document, Sources};
+use table::{Bounds, LEARNING_RATE, Spans, UNIT};
+
+/// What a sweep trains.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Task {
+    /// The grid world with waypoint advice.
+    Gridworld,
+    /// Cart-pole swing-up and balancing with LQ advice.
+    CartpoleSwingup,
+    /// Cart-pole balancing from near upright with LQ advice.
+    CartpoleBalance,
+}
+crate::named!(Task, "task", {
+    Gridworld => "gridworld",
+    CartpoleSwingup => "cartpole-swingup",
+    CartpoleBalance => "cartpole-balance",
+});
+
+impl Task {
+    /// The cart-pole task, if this is one.
+    pub fn cartpole(self) -> Option<CartPoleTask> {
+        match self {
+            Task::Gridworld => None,
+            Task::CartpoleSwingup => Some(CartPoleTask::SwingUp),
+            Task::CartpoleBalance => Some(CartPoleTask::Balance),
+        }
+    }
+
+    /// Default training budget in episodes.
+    pub fn default_episodes(self) -> u32 {
+        match self {
+            Task::Gridworld => 150,
+            _ => 2_000,
+        }
+    }
+
+    /// Default learning hyperparameters.
+    pub fn default_agent(self) -> AgentParams {
+        match self {
+            Task::Gridworld => AgentParams::GRIDWORLD,
+            _ => AgentParams::CARTPOLE,
+        }
+    }
+}
+
+/// Agent values shared by every cell unless an axis sweeps them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AgentSpec {
+    /// Learning hyperparameters.
+    pub params: AgentParams,
+    /// Supervisor fraction f ∈ [0, 1].
+    pub supervisor_fraction: f64,
+    /// Bootstrap rule at advised states (grid world).
+    pub bootstrap: Bootstrap,
+}
+
+/// A dimension a sweep can vary. Cells vary in this order, the last fastest.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Axis {
+    /// Exploration probability ε.
+    Epsilon,
+    /// Learning rate α.
+    Alpha,
+    /// Discount γ.
+    Gamma,
+    /// Supervisor fraction f.
+    SupervisorFraction,
+    /// Waypoint set (grid world).
+    Waypoints,
+}
+crate::named!(Axis, "axis", {
+    Epsilon => "epsilon",
+    Alpha => "alpha",
+    Gamma => "gamma",
+    SupervisorFraction => "supervisor_fraction",
+    Waypoints => "waypoints",
+});
+
+impl Axis {
+    /// The allowed range of a numeric axis; `None` for an axis of names.
+    pub fn bounds(self) -> Option<Bounds> {
+        match self {
+            Axis::Epsilon | Axis::Gamma | Axis::SupervisorFraction => Some(UNIT),
+            Axis::Alpha => Some(LEARNING_RATE),
+            Axis::Waypoints => None,
+        }
+    }
+
+    /// The `[agent]` value a numeric axis takes when it is not swept.
+    pub fn agent_value(self, agent: &AgentSpec) -> f64 {
+        match self {
+            Axis::Epsilon => agent.params.epsilon,
+            Axis::Alpha => agent.params.alpha,
+            Axis::Gamma => agent.params.gamma,
+            Axis::SupervisorFraction => agent.supervisor_fraction,
+            Axis::Waypoints => f64::NAN,
+        }
+    }
+}
+
+/// The values of one swept axis.
+#[derive(Debug, Clone, PartialEq)]
+pub enum AxisValues {
+    /// A numeric axis.
+    Numbers(Vec<f64>),
+    /// An axis of names.
+    Names(Vec<String>),
+}
+
+impl AxisValues {
+    /// Number of values.
+    pub fn len(&self) -> usize {
+        match self {
+            AxisValues::Numbers(v) => v.len(),
+            AxisValues::Names(v) => v.len(),
+        }
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The values as text, as they appear in CSV columns and labels.
+    pub fn texts(&self) -> Vec<String> {
+        match self {
+            AxisValues::Numbers(v) => v.iter().map(|x| x.to_string()).collect(),
+            AxisValues::Names(v) => v.clone(),
+        }
+    }
+}
+
+/// The swept axes, in [`Axis`] order; an axis not listed is not swept.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Axes {
+    swept: Vec<(Axis, AxisValues)>,
+}
+
+impl Axes {
+    /// The values of `axis`, if it is swept.
+    pub fn get(&self, axis: Axis) -> Option<&AxisValues> {
+        self.swept.iter().find(|(a, _)| *a == axis).map(|(_, v)| v)
+    }
+
+    /// The values of numeric `axis`, if it is swept.
+    pub fn numbers(&self, axis: Axis) -> Option<&[f64]> {
+        match self.get(axis)? {
+            AxisValues::Numbers(v) => Some(v),
+            AxisValues::Names(_) => None,
+        }
+    }
+
+    /// The names of `axis`, if it is swept.
+    pub fn names(&self, axis: Axis) -> Option<&[String]> {
+        match self.get(axis)? {
+            AxisValues::Names(v) => Some(v),
+            AxisValues::Numbers(_) => None,
+        }
+    }
+
+    /// Sets the values of `axis`.
+    pub fn set(&mut self, axis: Axis, values: AxisValues) {
+        self.swept.retain(|(a, _)| *a != axis);
+        self.swept.push((axis, values));
+        self.swept.sort_by_key(|(a, _)| *a);
+    }
+
+    /// The swept axes, in order.
+    pub fn iter(&self) -> impl Iterator<Item = (Axis, &AxisValues)> {
+        self.swept.iter().map(|(a, v)| (*a, v))
+    }
+}
+
+/// The `[gridworld]` table.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GridSpec {
+    /// The map.
+    pub map: GridMap,
+    /// Truncation of a training episode.
+    pub max_steps: u32,
+    /// Step limit of the greedy evaluation after each episode.
+    pub eval_max_steps: u32,
+    /// The waypoint set of supervised cells when `waypoints` is not swept.
+    pub waypoints: String,
+}
+
+/// The `[cartpole]` table.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CartPoleSpec {
+    /// Physics.
+    pub params: CartPoleParams,
+    /// Episode length limit (task default when not given).
+    pub max_steps: Option<u32>,
+    /// Greedy evaluation every this many episodes.
+    pub eval_every: u32,
+    /// Balancing-region edges.
+    pub balance: BalanceEdges,
+    /// Swing-up-region edges.
+    pub swingup: SwingUpEdges,
+}
+
+impl CartPoleSpec {
+    /// The discretiser (edges were validated when the spec was read).
+    pub fn boxes(&self) -> Boxes {
+        Boxes::new(&self.balance, &self.swingup).expect("edges validated by the spec reader")
+    }
+}
+
+/// The `[report]` table: how the statistics are computed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReportSpec {
+    /// Bootstrap resamples B (SPEC §6: at least 10 000).
+    pub bootstrap_resamples: u32,
+    /// Confidence level of every interval.
+    pub confidence: f64,
+    /// Seed of the bootstrap generator (recorded in report.json).
+    pub bootstrap_seed: u64,
+    /// Random half splits of the A/A check.
+    pub aa_splits: u32,
+}
+
+/// Tables a diagnostic can belong to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Section {
+    /// The TOML syntax itself (always reported).
+    Syntax,
+    /// Top-level keys.
+    Top,
+    /// `[agent]`.
+    Agent,
+    /// `[sweep]`.
+    Sweep,
+    /// `[gridworld]`.
+    Gridworld,
+    /// `[waypoints.*]`.
+    Waypoints,
+    /// `[cartpole]`.
+    Cartpole,
+    /// `[lq]`.
+    Lq,
+    /// `[report]`.
+    Report,
+}
+
+impl Section {
+    /// Every section: what a sweep needs.
+    pub const ALL: [Section; 8] = [
+        Section::Top,
+        Section::Agent,
+        Section::Sweep,
+        Section::Gridworld,
+        Section::Waypoints,
+        Section::Cartpole,
+        Section::Lq,
+        Section::Report,
+    ];
+    /// What `lq` and `rollout` read.
+    pub const CONTROL: [Section; 2] = [Section::Cartpole, Section::Lq];
+    /// What `train` reads: everything but the axes and the statistics.
+    pub const TRAINING: [Section; 6] = [
+        Section::Top,
+        Section::Agent,
+        Section::Gridworld,
+        Section::Waypoints,
+        Section::Cartpole,
+        Section::Lq,
+    ];
+}
+
+/// The default number of replicates when a spec gives none.
+pub const DEFAULT_REPLICATES: u32 = 100;
+/// The default run limit.
+pub const DEFAULT_MAX_RUNS: u64 = 2_000_000;
+/// The built-in waypoint set and map name.
+pub const PAPER: &str = "paper";
+
+/// A fully read spec.
+#[derive(Debug, Clone)]
+pub struct Spec {
+    /// Output goes to `reports/<name>/` unless `--out`.
+    pub name: String,
+    /// What is trained.
+    pub task: Task,
+    /// Whether `task` was given (sweeps require it).
+    pub task_given: bool,
+    /// Master seed.
+    pub seed: u64,
+    /// Seeded trainings per cell.
+    pub replicates: u32,
+    /// Training budget per run (episodes).
+    pub episodes: u32,
+    /// Learning-curve resolution: at most this many episode blocks per run.
+    pub curve_points: u32,
+    /// Refuse sweeps with more runs than this.
+    pub max_runs: u64,
+    /// `[agent]`.
+    pub agent: AgentSpec,
+    /// `[sweep]`.
+    pub axes: Axes,
+    /// `[gridworld]`.
+    pub gridworld: GridSpec,
+    /// Waypoint sets by name, the built-in `paper` included.
+    pub waypoint_sets: BTreeMap<String, WaypointSet>,
+    /// `[cartpole]`.
+    pub cartpole: CartPoleSpec,
+    /// `[lq]`.
+    pub lq: LqWeights,
+    /// `[report]`.
+    pub report: ReportSpec,
+    /// Where each value was written, for messages about it.
+    origin: SpecOrigin,
+}
+
+/// The texts of a spec and where each value came from.
+#[derive(Debug, Clone, Default)]
+struct SpecOrigin {
+    sources: Sources,
+    spans: Spans,
+}
+
+impl Spec {
+    /// The spec of a file with no keys: every default.
+    pub fn defaults() -> Spec {
+        Spec {
+            name: "srl".into(),
+            task: Task::Gridworld,
+            task_given: false,
+            seed: 0,
+            replicates: DEFAULT_REPLICATES,
+            episodes: Task::Gridworld.default_episodes(),
+            curve_points: 200,
+            max_runs: DEFAULT_MAX_RUNS,
+            agent: AgentSpec {
+                params: Task::Gridworld.default_agent(),
+                supervisor_fraction: 1.0,
+                bootstrap: Bootstrap::AdviceConsistent,
+            },
+            axes: Axes::default(),
+            gridworld: GridSpec {
+                map: GridMap::paper(),
+                max_steps: 10_000,
+                eval_max_steps: 200,
+                waypoints: PAPER.into(),
+            },
+            waypoint_sets: BTreeMap::from([(PAPER.to_string(), WaypointSet::paper())]),
+            cartpole: CartPoleSpec {
+                params: CartPoleParams::default(),
+                max_steps: None,
+                eval_every: 100,
+                balance: BalanceEdges::default(),
+                swingup: SwingUpEdges::default(),
+            },
+            lq: LqWeights::default(),
+            report: ReportSpec {
+                bootstrap_resamples: 10_000,
+                confidence: 0.95,
+                bootstrap_seed: default_bootstrap_seed(0),
+                aa_splits: 1_000,
+            },
+            origin: SpecOrigin::default(),
+        }
+    }
+
+    /// Reads the spec file at `path` with `overrides` applied; every problem in the sections
+    /// `needed` (syntax always) is returned together.
+    pub fn from_file(
+        path: &Path,
+        needed: &[Section],
+        overrides: &[Override],
+    ) -> Result<Spec, Diagnostics> {
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            let message = if e.kind() == std::io::ErrorKind::NotFound {
+                "no such spec file".to_string()
+            } else {
+                format!("cannot read the spec file: {e}")
+            };
+            Diagnostics::one(Diagnostic::in_file(path, 1, 1, message))
+        })?;
+        Spec::parse(&text, path, needed, overrides)
+    }
+
+    /// Reads a spec from its text (`path` is only used in diagnostics and for the default name).
+    pub fn parse(
+        text: &str,
+        path: &Path,
+        needed: &[Section],
+        overrides: &[Override],
+    ) -> Result<Spec, Diagnostics> {
+        let document = Document::parse(text, path, overrides).map_err(Diagnostics)?;
+        let (spec, errors) = read::read(&document, path);
+        let mut errors: Vec<Diagnostic> = errors
+            .into_iter()
+            .filter(|(section, _)| *section == Section::Syntax || needed.contains(section))
+            .map(|(_, d)| d)
+            .collect();
+        errors.sort();
+        errors.dedup();
+        if errors.is_empty() {
+            Ok(spec)
+        } else {
+            Err(Diagnostics(errors))
+        }
+    }
+
+    /// A problem positioned at the first of `fields` the spec wrote (else its first line).
+    pub fn diagnostic(&self, fields: &[&str], message: impl Into<String>) -> Diagnostic {
+        let loc = self.origin.spans.first_of(fields);
+        self.origin.sources.diagnostic(loc, message)
+    }
+
+    /// Requires `task` (a sweep cannot guess what to train).
+    pub fn require_task(&self) -> Result<(), Diagnostics> {
+        if self.task_given {
+            return Ok(());
+        }
+        Err(Diagnostics::one(self.diagnostic(
+            &[],
+            format!(
+                "task: missing; a sweep needs one of task = {}",
+                Task::expected()
+            ),
+        )))
+    }
+
+    /// The episode length limit of the spec's task.
+    pub fn cartpole_max_steps(&self, task: CartPoleTask) -> u32 {
+        self.cartpole.max_steps.unwrap_or(task.default_max_steps())
+    }
+
+    /// The LQ design of the spec's cart-pole and weights; a failure is reported at `[lq]`.
+    pub fn lq_design(&self) -> Result<LqDesign, Diagnostics> {
+        design(&self.cartpole.params, &self.lq).map_err(|e| {
+            Diagnostics::one(self.diagnostic(&["lq", "cartpole"], format!("LQ design: {e}")))
+        })
+    }
+
+    /// Whether the map is the built-in `paper` map.
+    pub fn paper_map(&self) -> bool {
+        self.gridworld.map == GridMap::paper()
+    }
+}
+
+/// The bootstrap seed a spec uses unless `[report] bootstrap_seed` is given.
+pub fn default_bootstrap_seed(master: u64) -> u64 {
+    crate::seed::mix(master, 0x0B00_7575)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::agent::AgentParams;
+
+    fn parse(text: &str) -> Result<Spec, Diagnostics> {
+        Spec::parse(text, Path::new("t.toml"), &Section::ALL, &[])
+    }
+
+    #[test]
+    fn empty_spec_is_all_defaults() {
+        let spec = parse("").unwrap();
+        assert_eq!(spec.task, Task::Gridworld);
+        assert_eq!(spec.agent.params, AgentParams::GRIDWORLD);
+        assert_eq!(spec.name, "t");
+    }
+
+    #[test]
+    fn cartpole_task_takes_cartpole_defaults() {
+        let spec = parse("task = \"cartpole-swingup\"").unwrap();
+        assert_eq!(spec.agent.params.alpha, 0.2);
+        assert_eq!(spec.episodes, 2_000);
+    }
+
+    #[test]
+    fn every_problem_is_reported_with_its_line() {
+        let text = "task = \"gridworld\"\nepisodez = 3\n[agent]\nepsilon = 1.5\nalpha = 0\n[sweep]\nsupervisor_fraction = []\n";
+        let err = parse(text).unwrap_err();
+        let msgs: Vec<String> = err.0.iter().map(|d| d.to_string()).collect();
+        let has = |prefix: &str| msgs.iter().any(|m| m.starts_with(prefix));
+        assert!(has("t.toml:2:1: unknown key `episodez`"), "{msgs:?}");
+        assert!(msgs.iter().any(|m| m.contains("did you mean `episodes`")));
+        assert!(
+            has("t.toml:4:11: agent.epsilon: 1.5 is outside [0, 1]"),
+            "{msgs:?}"
+        );
+        assert!(
+            has("t.toml:5:9: agent.alpha: 0 is outside (0, 1]"),
+            "{msgs:?}"
+        );
+        assert!(
+            has("t.toml:7:23: sweep.supervisor_fraction: the axis is empty"),
+            "{msgs:?}"
+        );
+    }
+
+    #[test]
+    fn map_errors_point_into_the_block() {
+        let text = "[gridworld]\nmap = \"\"\"\nS..\n.x.\n..G\n\"\"\"\n";
+        let err = parse(text).unwrap_err();
+        assert_eq!(err.0[0].line(), Some(4));
+        assert_eq!(err.0[0].column(), Some(2));
+    }
+
+    #[test]
+    fn sections_not_needed_are_ignored() {
+        let text = "[sweep]\nepsilon = []\n[lq]\nr = 0.5\n";
+        assert!(Spec::parse(text, Path::new("t.toml"), &[Section::Lq], &[]).is_ok());
+        assert!(Spec::parse(text, Path::new("t.toml"), &[Section::Sweep], &[]).is_err());
+    }
+
+    #[test]
+    fn an_override_is_checked_like_the_file_and_reported_at_itself() {
+        let o = Override::parse_set("agent.epsilon=1.5").unwrap();
+        let err = Spec::parse("", Path::new("t.toml"), &Section::ALL, &[o]).unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "--set agent.epsilon=1.5: agent.epsilon: 1.5 is outside [0, 1]"
+        );
+        let o = Override::parse_set("sweep.epsilon=[0.2, 0.3]").unwrap();
+        let spec = Spec::parse("", Path::new("t.toml"), &Section::ALL, &[o]).unwrap();
+        assert_eq!(spec.axes.numbers(Axis::Epsilon), Some(&[0.2, 0.3][..]));
+    }
+}

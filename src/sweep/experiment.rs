@@ -1,0 +1,285 @@
+//! The experiment: a validated spec, its cells and its world, built once, and how any replicate
+//! of any cell is computed — in a sweep, by `train`, and by the report when it replays a run
+//! for a figure.
+
+use std::collections::BTreeMap;
+
+use crate::agent::{AgentParams, QTable};
+use crate::control::lq::LqController;
+use crate::env::boxes::Boxes;
+use crate::env::gridworld::GridWorld;
+use crate::error::Diagnostics;
+use crate::seed::{RunSeeds, stable_key};
+use crate::spec::{Spec, Task};
+use crate::train::{CartPoleEpisode, CartPoleTask, CartPoleTraining, GridEpisode, GridTraining};
+
+use super::cell::{Cell, expand};
+use super::curve::{CurveAccumulator, CurveLayout};
+use super::record::{CartPoleRecord, CurveMetric, RunRecord};
+
+/// The world every cell of an experiment trains in, prepared once.
+#[derive(Debug, Clone)]
+pub enum World {
+    /// The grid world and the advice table of every waypoint set.
+    Grid {
+        /// The MDP.
+        world: GridWorld,
+        /// Per-state advice of each waypoint set, by name.
+        advice: BTreeMap<String, Vec<u8>>,
+    },
+    /// The cart-pole, its discretisation and the LQ supervisor.
+    CartPole {
+        /// Which task.
+        task: CartPoleTask,
+        /// The boxes.
+        boxes: Boxes,
+        /// The LQ controller designed for the spec's cart-pole and weights.
+        lq: LqController,
+    },
+}
+
+/// One episode as a replay reports it.
+#[derive(Debug, Clone, Copy)]
+pub enum Episode<'a> {
+    /// A grid-world episode.
+    Grid(&'a GridEpisode),
+    /// A cart-pole episode.
+    CartPole(&'a CartPoleEpisode),
+}
+
+/// A replayed run: its metrics and, for the cart-pole, the learned Q-table.
+#[derive(Debug, Clone)]
+pub struct Replay {
+    /// The metrics, as in `runs.csv`.
+    pub record: RunRecord,
+    /// The final cart-pole Q-table (the greedy policy the tests use).
+    pub policy: Option<QTable<3>>,
+}
+
+/// A finished sweep run: its metrics and block-mean learning curves.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FinishedRun {
+    /// The metrics.
+    pub record: RunRecord,
+    /// One block-mean curve per curve metric of the task.
+    pub curves: Vec<Vec<f64>>,
+}
+
+/// Everything a sweep needs to run any replicate of any cell.
+#[derive(Debug, Clone)]
+pub struct Experiment {
+    spec: Spec,
+    cells: Vec<Cell>,
+    world: World,
+}
+
+impl Experiment {
+    /// Prepares the cells and the world of `spec`, checking what needs the whole experiment:
+    /// the LQ design (cart-pole) and the run-count limit, each reported at its place in the spec.
+    pub fn new(spec: Spec) -> Result<Experiment, Diagnostics> {
+        let cells = expand(&spec);
+        let runs = cells.len() as u64 * u64::from(spec.replicates);
+        if runs > spec.max_runs {
+            return Err(Diagnostics::one(spec.diagnostic(
+                &["replicates", "max_runs"],
+                format!(
+                    "the sweep has {runs} runs, over the limit of {} (max_runs); reduce replicates or axes, or raise max_runs",
+                    spec.max_runs
+                ),
+            )));
+        }
+        let world = match spec.task.cartpole() {
+            None => {
+                let map = spec.gridworld.map.clone();
+                let advice = spec
+                    .waypoint_sets
+                    .iter()
+                    .filter_map(|(name, set)| {
+                        set.advice_table(&map).ok().map(|t| (name.clone(), t))
+                    })
+                    .collect();
+                World::Grid {
+                    world: GridWorld::new(map),
+                    advice,
+                }
+            }
+            Some(task) => {
+                let design = spec.lq_design()?;
+                World::CartPole {
+                    task,
+                    boxes: spec.cartpole.boxes(),
+                    lq: LqController::new(&design, spec.cartpole.params.force_magnitude),
+                }
+            }
+        };
+        Ok(Experiment { spec, cells, world })
+    }
+
+    /// The spec.
+    pub fn spec(&self) -> &Spec {
+        &self.spec
+    }
+
+    /// The cells, in order.
+    pub fn cells(&self) -> &[Cell] {
+        &self.cells
+    }
+
+    /// The world.
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+
+    /// Total runs: cells × replicates.
+    pub fn n_runs(&self) -> u64 {
+        self.cells.len() as u64 * u64::from(self.spec.replicates)
+    }
+
+    /// The cell and replicate of `run_id` (< [`Self::n_runs`]).
+    pub fn locate(&self, run_id: u64) -> (&Cell, u32) {
+        let r = u64::from(self.spec.replicates);
+        (&self.cells[(run_id / r) as usize], (run_id % r) as u32)
+    }
+
+    /// The run id of replicate `replicate` of `cell`.
+    pub fn run_id(&self, cell: &Cell, replicate: u32) -> u64 {
+        cell.id as u64 * u64::from(self.spec.replicates) + u64::from(replicate)
+    }
+
+    /// The seeds of replicate `replicate` of `cell`.
+    pub fn seeds(&self, cell: &Cell, replicate: u32) -> RunSeeds {
+        RunSeeds::derive(
+            self.spec.seed,
+            u64::from(replicate),
+            stable_key(&cell.key_text(self.spec.task)),
+        )
+    }
+
+    /// The learning-curve metrics of this task, in `curves.csv` order.
+    pub fn curve_metrics(&self) -> &'static [CurveMetric] {
+        match self.spec.task {
+            Task::Gridworld => &[CurveMetric::Steps],
+            _ => &[CurveMetric::StepsUpright, CurveMetric::LongestUpright],
+        }
+    }
+
+    /// The block layout of the learning curves.
+    pub fn curve_layout(&self) -> CurveLayout {
+        CurveLayout::new(self.spec.episodes, self.spec.curve_points)
+    }
+
+    fn agent(&self, cell: &Cell) -> AgentParams {
+        AgentParams {
+            alpha: cell.alpha,
+            gamma: cell.gamma,
+            epsilon: cell.epsilon,
+            q_init: self.spec.agent.params.q_init,
+        }
+    }
+
+    /// The grid-world training of `cell`.
+    pub fn grid_training(&self, cell: &Cell) -> Option<GridTraining<'_>> {
+        let World::Grid { world, advice } = &self.world else {
+            return None;
+        };
+        let advice: &[u8] = match &cell.waypoints {
+            Some(name) if !cell.is_baseline() => advice.get(name).map_or(&[], Vec::as_slice),
+            _ => &[],
+        };
+        let g = &self.spec.gridworld;
+        Some(GridTraining {
+            world,
+            advice,
+            agent: self.agent(cell),
+            supervisor_fraction: cell.supervisor_fraction,
+            episodes: self.spec.episodes,
+            max_steps: g.max_steps,
+            eval_max_steps: g.eval_max_steps,
+            bootstrap: self.spec.agent.bootstrap,
+        })
+    }
+
+    /// The cart-pole training of `cell`.
+    pub fn cartpole_training(&self, cell: &Cell) -> Option<CartPoleTraining<'_>> {
+        let World::CartPole { task, boxes, lq } = &self.world else {
+            return None;
+        };
+        Some(CartPoleTraining {
+            params: self.spec.cartpole.params,
+            boxes,
+            task: *task,
+            agent: self.agent(cell),
+            supervisor: if cell.is_baseline() { None } else { Some(*lq) },
+            supervisor_fraction: cell.supervisor_fraction,
+            episodes: self.spec.episodes,
+            max_steps: self.spec.cartpole_max_steps(*task),
+            eval_every: self.spec.cartpole.eval_every,
+        })
+    }
+
+    /// Trains replicate `replicate` of `cell` from its seeds, calling `on_episode` after every
+    /// episode: the one way a run is computed.
+    pub fn replay(
+        &self,
+        cell: &Cell,
+        replicate: u32,
+        mut on_episode: impl FnMut(Episode<'_>),
+    ) -> Replay {
+        let seeds = self.seeds(cell, replicate);
+        let mut record = RunRecord {
+            run_id: self.run_id(cell, replicate),
+            cell_id: cell.id,
+            replicate,
+            seed: seeds.replicate,
+            episodes: self.spec.episodes,
+            e_conv: None,
+            e_find: None,
+            total_steps: 0,
+            cartpole: None,
+        };
+        let mut policy = None;
+        if let Some(training) = self.grid_training(cell) {
+            let outcome = training.run(&seeds, |e| on_episode(Episode::Grid(e)));
+            record.e_conv = outcome.e_conv;
+            record.e_find = outcome.e_find;
+            record.total_steps = outcome.total_steps;
+        } else if let Some(training) = self.cartpole_training(cell) {
+            let (outcome, q) =
+                training.run_with_table(&seeds, |e| on_episode(Episode::CartPole(e)));
+            record.e_conv = outcome.e_conv;
+            record.e_find = outcome.e_find;
+            record.total_steps = outcome.total_steps;
+            record.cartpole = Some(CartPoleRecord {
+                recovery_2deg: outcome.recovery.steps_2deg,
+                recovery_5deg: outcome.recovery.steps_5deg,
+                perturbation_failed: outcome.recovery.failed,
+                final_steps_upright: outcome.final_evaluation.steps_upright,
+                final_longest_upright: outcome.final_evaluation.longest_upright,
+            });
+            policy = Some(q);
+        }
+        Replay { record, policy }
+    }
+
+    /// Runs `run_id` as a sweep does: its metrics and its block-mean learning curves.
+    pub fn run(&self, run_id: u64) -> FinishedRun {
+        let (cell, replicate) = self.locate(run_id);
+        let layout = self.curve_layout();
+        let mut curves: Vec<CurveAccumulator> = self
+            .curve_metrics()
+            .iter()
+            .map(|_| CurveAccumulator::new(layout))
+            .collect();
+        let replay = self.replay(cell, replicate, |episode| match episode {
+            Episode::Grid(e) => curves[0].push(f64::from(e.steps)),
+            Episode::CartPole(e) => {
+                curves[0].push(f64::from(e.training.steps_upright));
+                curves[1].push(f64::from(e.training.longest_upright));
+            }
+        });
+        FinishedRun {
+            record: replay.record,
+            curves: curves.into_iter().map(CurveAccumulator::finish).collect(),
+        }
+    }
+}
