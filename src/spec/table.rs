@@ -199,54 +199,30 @@ impl Bounds {
     }
 }
 
+impl Bounds {
+    const fn new(lo: f64, lo_closed: bool, hi: f64, hi_closed: bool, text: &'static str) -> Self {
+        Bounds {
+            lo,
+            lo_closed,
+            hi,
+            hi_closed,
+            text,
+        }
+    }
+}
+
 /// [0, 1]: probabilities and fractions (ε, f, γ).
-pub const UNIT: Bounds = Bounds {
-    lo: 0.0,
-    lo_closed: true,
-    hi: 1.0,
-    hi_closed: true,
-    text: "[0, 1]",
-};
+pub const UNIT: Bounds = Bounds::new(0.0, true, 1.0, true, "[0, 1]");
 /// (0, 1]: the learning rate α.
-pub const LEARNING_RATE: Bounds = Bounds {
-    lo: 0.0,
-    lo_closed: false,
-    hi: 1.0,
-    hi_closed: true,
-    text: "(0, 1]",
-};
+pub const LEARNING_RATE: Bounds = Bounds::new(0.0, false, 1.0, true, "(0, 1]");
 /// (0, 1): a confidence level.
-pub const OPEN_UNIT: Bounds = Bounds {
-    lo: 0.0,
-    lo_closed: false,
-    hi: 1.0,
-    hi_closed: false,
-    text: "(0, 1)",
-};
+pub const OPEN_UNIT: Bounds = Bounds::new(0.0, false, 1.0, false, "(0, 1)");
 /// (0, ∞): masses, lengths, times.
-pub const POSITIVE: Bounds = Bounds {
-    lo: 0.0,
-    lo_closed: false,
-    hi: f64::INFINITY,
-    hi_closed: false,
-    text: "(0, ∞)",
-};
+pub const POSITIVE: Bounds = Bounds::new(0.0, false, f64::INFINITY, false, "(0, ∞)");
 /// [0, ∞): friction coefficients.
-pub const NON_NEGATIVE: Bounds = Bounds {
-    lo: 0.0,
-    lo_closed: true,
-    hi: f64::INFINITY,
-    hi_closed: false,
-    text: "[0, ∞)",
-};
+pub const NON_NEGATIVE: Bounds = Bounds::new(0.0, true, f64::INFINITY, false, "[0, ∞)");
 /// Every finite number.
-pub const ANY: Bounds = Bounds {
-    lo: f64::NEG_INFINITY,
-    lo_closed: false,
-    hi: f64::INFINITY,
-    hi_closed: false,
-    text: "(−∞, ∞)",
-};
+pub const ANY: Bounds = Bounds::new(f64::NEG_INFINITY, false, f64::INFINITY, false, "(−∞, ∞)");
 
 /// At least one, up to `u32::MAX`: counts of episodes, steps, replicates.
 pub const COUNT: RangeInclusive<u64> = 1..=u32::MAX as u64;
