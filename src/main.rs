@@ -21,6 +21,8 @@ fn main() {
         Command::Run(args) => cli::run::run(&args),
         Command::Validate(args) => cli::validate::validate(&args),
         Command::Merge(args) => cli::merge::merge(&args),
+        Command::Status(args) => cli::status::status(&args),
+        Command::Slurm(args) => cli::slurm::slurm(&args),
         Command::Report(args) => cli::report::report(&args),
         Command::Lq(args) => cli::lq::lq(&args),
         Command::Rollout(args) => cli::rollout::rollout(&args),

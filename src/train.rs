@@ -13,6 +13,7 @@ use crate::env::gridworld::{GridWorld, N_ACTIONS};
 use crate::seed::{RunSeeds, SrlRng, Stream};
 use crate::supervisor::{NO_ADVICE, follows_advice};
 use rand::RngExt;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Tracks "first evaluation from which every later one succeeds" and "first success".
 #[derive(Debug, Clone, Copy, Default)]
@@ -116,11 +117,25 @@ impl<'a> GridTraining<'a> {
     }
 
     /// Runs the training with `seeds`, calling `on_episode` after every episode.
-    pub fn run(&self, seeds: &RunSeeds, mut on_episode: impl FnMut(&GridEpisode)) -> GridOutcome {
+    pub fn run(&self, seeds: &RunSeeds, on_episode: impl FnMut(&GridEpisode)) -> GridOutcome {
+        self.run_until(seeds, &AtomicBool::new(false), on_episode)
+            .expect("never abandoned")
+    }
+
+    /// [`Self::run`], abandoned (`None`) at the next episode once `abandon` is set.
+    pub fn run_until(
+        &self,
+        seeds: &RunSeeds,
+        abandon: &AtomicBool,
+        mut on_episode: impl FnMut(&GridEpisode),
+    ) -> Option<GridOutcome> {
         let mut learner = self.learner(seeds);
         let mut convergence = ConvergenceTracker::default();
         let mut total_steps = 0u64;
         for episode in 1..=self.episodes {
+            if abandon.load(Ordering::Relaxed) {
+                return None;
+            }
             let (steps, episode_return) = learner.episode();
             total_steps += u64::from(steps);
             let eval_length = self.evaluate(&learner.q);
@@ -132,11 +147,11 @@ impl<'a> GridTraining<'a> {
                 eval_length,
             });
         }
-        GridOutcome {
+        Some(GridOutcome {
             e_find: convergence.first_success,
             e_conv: convergence.streak_start,
             total_steps,
-        }
+        })
     }
 
     /// The evaluation policy from S: greedy on Q (lowest index on ties), advice taken at advised
@@ -405,14 +420,28 @@ impl<'a> CartPoleTraining<'a> {
     pub fn run_with_table(
         &self,
         seeds: &RunSeeds,
-        mut on_episode: impl FnMut(&CartPoleEpisode),
+        on_episode: impl FnMut(&CartPoleEpisode),
     ) -> (CartPoleOutcome, QTable<3>) {
+        self.run_until(seeds, &AtomicBool::new(false), on_episode)
+            .expect("never abandoned")
+    }
+
+    /// [`Self::run_with_table`], abandoned (`None`) at the next episode once `abandon` is set.
+    pub fn run_until(
+        &self,
+        seeds: &RunSeeds,
+        abandon: &AtomicBool,
+        mut on_episode: impl FnMut(&CartPoleEpisode),
+    ) -> Option<(CartPoleOutcome, QTable<3>)> {
         let mut learner = self.learner(seeds);
         let mut evaluation_rng = seeds.rng(Stream::Evaluation);
         let mut convergence = ConvergenceTracker::default();
         let mut total_steps = 0u64;
         let mut final_evaluation = None;
         for episode in 1..=self.episodes {
+            if abandon.load(Ordering::Relaxed) {
+                return None;
+            }
             let stats = learner.episode();
             total_steps += u64::from(stats.steps);
             let evaluation = (self.eval_every > 0 && episode % self.eval_every == 0).then(|| {
@@ -440,7 +469,7 @@ impl<'a> CartPoleTraining<'a> {
             recovery,
             final_evaluation,
         };
-        (outcome, q)
+        Some((outcome, q))
     }
 
     /// Trains and returns the metrics.

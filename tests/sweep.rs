@@ -80,16 +80,18 @@ fn three_shards_merged_equal_the_unsharded_run() {
         run_sweep(&spec, &sharded, &["--shard", &format!("{k}/3")]);
         assert!(sharded.join(format!("shards/shard-{k}-of-3.csv")).exists());
     }
-    // A shard refuses to run twice.
+    // A complete shard run again (a requeued task) does nothing.
+    let before = read(&sharded.join("shards/shard-1-of-3.jsonl"));
     srl()
         .arg("run")
         .arg(&spec)
         .arg("--out")
         .arg(&sharded)
-        .args(["--shard", "1/3", "--quiet"])
+        .args(["--shard", "1/3"])
         .assert()
-        .code(2)
-        .stderr(predicate::str::contains("shard-1-of-3.csv already exists"));
+        .success()
+        .stderr(predicate::str::contains("shard 1/3").and(predicate::str::contains("already complete")));
+    assert_eq!(before, read(&sharded.join("shards/shard-1-of-3.jsonl")));
     srl().arg("merge").arg(&sharded).assert().success();
     for f in ["runs.csv", "curves.csv"] {
         assert_eq!(read(&whole.join(f)), read(&sharded.join(f)), "{f}");
@@ -107,7 +109,8 @@ fn merge_refuses_a_missing_shard() {
         .arg(&out)
         .assert()
         .code(2)
-        .stderr(predicate::str::contains("shards 1 of 2 are missing"));
+        .stderr(predicate::str::contains("not every shard is complete"))
+        .stderr(predicate::str::contains("--array=1"));
     assert!(!out.join("runs.csv").exists());
 }
 

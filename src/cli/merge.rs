@@ -1,27 +1,49 @@
 //! `srl-sweep merge DIR`: checks and merges the shards of a sharded sweep, then reports.
 
 use std::path::PathBuf;
+use std::time::{Duration, Instant};
 
-use srl::error::Result;
+use srl::error::{Error, Result};
 use srl::sweep::SweepDir;
-use srl::sweep::shard;
+use srl::sweep::merge as shard;
+
+use super::signal::Signals;
 
 /// Arguments of `srl-sweep merge`.
 #[derive(Debug, clap::Args)]
 pub struct MergeArgs {
     /// The sweep's output directory (holding shards/).
     pub dir: PathBuf,
+    /// Wait up to this many seconds for shards that are still running (a merge job started
+    /// while a requeued task finishes).
+    #[arg(long, value_name = "SECONDS", default_value_t = 0)]
+    pub wait: u64,
 }
 
 /// `srl-sweep merge`.
 pub fn merge(args: &MergeArgs) -> Result<()> {
+    let signals = Signals::install();
     let dir = SweepDir::new(&args.dir);
-    let merged = shard::merge(&dir)?;
-    eprintln!(
-        "merged {} shards: {} runs into {}",
-        merged.shards,
-        merged.runs,
-        dir.file("runs.csv").display()
-    );
-    super::report::write_report(&dir, false, None)
+    let experiment = dir.recorded_experiment()?;
+    let started = Instant::now();
+    shard::wait_for_shards(&dir, &experiment, Duration::from_secs(args.wait))?;
+    // Shards release the directory's shared lock as they exit.
+    let left = Duration::from_secs(args.wait).saturating_sub(started.elapsed());
+    let _lock = dir.lock_exclusive(left.max(Duration::from_secs(5)))?;
+    match shard::merge(&dir, &experiment)? {
+        Ok(merged) => {
+            eprintln!(
+                "merged {} shards: {} runs into {}",
+                merged.shards,
+                merged.runs,
+                dir.file("runs.csv").display()
+            );
+            super::report::write_report(&dir, false, None, &signals)
+        }
+        Err(shard::Unfinished(status)) => Err(Error::Input(format!(
+            "{}: not every shard is complete; nothing was merged\n{}",
+            dir.root().display(),
+            super::status::describe(&dir, &status)
+        ))),
+    }
 }

@@ -8,6 +8,9 @@ pub mod progress;
 pub mod report;
 pub mod rollout;
 pub mod run;
+pub mod signal;
+pub mod slurm;
+pub mod status;
 pub mod train;
 pub mod validate;
 
@@ -39,6 +42,10 @@ pub enum Command {
     Validate(validate::ValidateArgs),
     /// Merge the shards of a sharded sweep into runs.csv and curves.csv, then report.
     Merge(merge::MergeArgs),
+    /// Where each shard of a sharded sweep stands, and how to resubmit the missing ones.
+    Status(status::StatusArgs),
+    /// Write (and with --submit, submit) the SLURM job array and merge job of a sweep.
+    Slurm(slurm::SlurmArgs),
     /// Recompute the report (summary.csv, comparisons.csv, report.md, report.json, figures/)
     /// from a sweep directory's spec.toml, runs.csv and curves.csv.
     Report(report::ReportArgs),
@@ -52,8 +59,9 @@ pub enum Command {
 
 /// `srl-sweep SPEC.toml ...` means `srl-sweep run SPEC.toml ...`.
 pub fn insert_default_subcommand(mut args: Vec<String>) -> Vec<String> {
-    const COMMANDS: [&str; 9] = [
-        "run", "validate", "merge", "report", "lq", "rollout", "train", "help", "-h",
+    const COMMANDS: [&str; 11] = [
+        "run", "validate", "merge", "status", "slurm", "report", "lq", "rollout", "train", "help",
+        "-h",
     ];
     if let Some(first) = args.get(1) {
         let is_flag = first.starts_with('-');

@@ -1,10 +1,13 @@
 //! `srl-sweep report DIR`: recomputes every report file of a sweep directory.
 
 use std::path::PathBuf;
+use std::time::Duration;
 
 use srl::error::{Error, Result};
 use srl::report::{self, ReportModel};
 use srl::sweep::SweepDir;
+
+use super::signal::Signals;
 
 /// Arguments of `srl-sweep report`.
 #[derive(Debug, clap::Args)]
@@ -18,12 +21,28 @@ pub struct ReportArgs {
 
 /// `srl-sweep report`.
 pub fn report(args: &ReportArgs) -> Result<()> {
-    write_report(&SweepDir::new(&args.dir), false, args.jobs)
+    let signals = Signals::install();
+    let dir = SweepDir::new(&args.dir);
+    if !dir.spec_path().exists() {
+        return Err(Error::Input(format!(
+            "{}: no spec.toml; is this a sweep directory?",
+            dir.root().display()
+        )));
+    }
+    let _lock = dir.lock_exclusive(Duration::ZERO)?;
+    write_report(&dir, false, args.jobs, &signals)
 }
 
-/// Writes the report of `dir` and says where it is (unless `quiet`). The bootstrap work runs on
-/// a pool of `jobs` threads (resolved like `run --jobs`).
-pub fn write_report(dir: &SweepDir, quiet: bool, jobs: Option<usize>) -> Result<()> {
+/// Writes the report of `dir` and says where it is (unless `quiet`); the caller holds the
+/// directory's lock. The bootstrap work runs on a pool of `jobs` threads (resolved like
+/// `run --jobs`); a signal stops it with exit code 130.
+pub fn write_report(
+    dir: &SweepDir,
+    quiet: bool,
+    jobs: Option<usize>,
+    signals: &Signals,
+) -> Result<()> {
+    signals.reporting();
     let started = std::time::Instant::now();
     let jobs = super::resolve_jobs(jobs)?;
     let pool = rayon::ThreadPoolBuilder::new()
@@ -32,7 +51,18 @@ pub fn write_report(dir: &SweepDir, quiet: bool, jobs: Option<usize>) -> Result<
         .map_err(|e| Error::Failed(format!("starting {jobs} worker threads: {e}")))?;
     pool.install(|| {
         let inputs = report::load(dir)?;
-        let model = ReportModel::build(&inputs.experiment, &inputs.runs, &inputs.curves);
+        let model = ReportModel::build(
+            &inputs.experiment,
+            &inputs.runs,
+            &inputs.curves,
+            &signals.flags.stop,
+        )
+        .ok_or_else(|| {
+            Error::Interrupted(format!(
+                "interrupted: the report was not written; the runs are complete; rebuild it with:\n  srl-sweep report {}",
+                dir.root().display()
+            ))
+        })?;
         report::write(dir, &model)
     })?;
     if !quiet {

@@ -1,20 +1,21 @@
 //! `srl-sweep run`: the parallel, resumable, shardable sweep, then its report.
 
 use std::path::PathBuf;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::{Instant, SystemTime};
+use std::time::{Duration, Instant, SystemTime};
 
 use srl::error::{Error, Result};
-use srl::files::write_atomic;
-use srl::spec::Override;
+use srl::files::{write_atomic, write_new};
 use srl::spec::document::apply_overrides;
-use srl::sweep::finalize::{Timing, finalize};
-use srl::sweep::ledger::{LedgerEntry, LedgerWriter, read_ledger};
-use srl::sweep::shard::Shard;
+use srl::spec::{Override, canonical};
+use srl::sweep::finalize::{Collection, Timing, finalize, manifest};
+use srl::sweep::ledger::{Expectation, LedgerWriter, finished_runs, scan};
+use srl::sweep::lock::{Lock, Mode};
+use srl::sweep::merge::ShardFiles;
+use srl::sweep::shard::{Shard, TASK_INDEX_VARIABLES};
 use srl::sweep::{Experiment, SweepDir, execute};
 
 use super::progress::ProgressDisplay;
+use super::signal::Signals;
 
 /// Arguments of `srl-sweep run`.
 #[derive(Debug, Clone, clap::Args)]
@@ -24,18 +25,28 @@ pub struct RunArgs {
     /// Output directory (default: `reports/<name>/`).
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Worker threads (default: SLURM_CPUS_PER_TASK if set, else the available cores).
+    /// Worker threads (default: SLURM_CPUS_PER_TASK if set, else the available cores; never
+    /// more than the runs to do).
     #[arg(long)]
     pub jobs: Option<usize>,
     /// Continue a sweep in an existing directory, skipping finished runs.
     #[arg(long)]
     pub resume: bool,
-    /// Discard the sweep in an existing directory and start over.
+    /// Discard the sweep in an existing directory (only the files srl wrote) and start over.
     #[arg(long, conflicts_with = "resume")]
     pub force: bool,
-    /// Run only shard K of N (0 ≤ K < N), e.g. 2/8.
+    /// Run only shard K of N (0 ≤ K < N), e.g. 2/8; `auto/N` takes K from the job array
+    /// (SLURM_ARRAY_TASK_ID, or JOB_COMPLETION_INDEX). A shard run again continues from its
+    /// ledger without --resume.
     #[arg(long, value_name = "K/N")]
     pub shard: Option<String>,
+    /// Added to K (for sweeps split over several job arrays of at most 1 001 tasks).
+    #[arg(long, value_name = "OFFSET", default_value_t = 0, requires = "shard")]
+    pub shard_offset: u64,
+    /// Wait up to this many seconds for another process writing the same directory or shard to
+    /// finish (a requeued task whose stale copy is still stopping), instead of refusing at once.
+    #[arg(long, value_name = "SECONDS", default_value_t = 0)]
+    pub wait_lock: u64,
     /// Set a spec key, e.g. --set agent.epsilon=0.2 (TOML syntax; repeatable; recorded in the
     /// stored spec.toml).
     #[arg(long = "set", value_name = "KEY=VALUE")]
@@ -55,12 +66,40 @@ pub fn overrides(set: &[String]) -> Result<Vec<Override>> {
         .collect()
 }
 
+/// The worker count for `pending` runs: never more than the runs, and a warning above the
+/// machine's cores.
+fn cap_jobs(requested: usize, pending: usize, quiet: bool) -> usize {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let jobs = requested.min(pending.max(1));
+    if requested > cores && !quiet {
+        eprintln!(
+            "warning: --jobs {requested} is more than the {cores} available cores; using {jobs}"
+        );
+    }
+    jobs
+}
+
 /// `srl-sweep run`.
 pub fn run(args: &RunArgs) -> Result<()> {
+    let signals = Signals::install();
     let overrides = overrides(&args.set)?;
     let spec = super::load_sweep_spec(&args.spec, &overrides)?;
-    let shard = args.shard.as_deref().map(Shard::parse).transpose()?;
-    let jobs = super::resolve_jobs(args.jobs)?;
+    let shard = args
+        .shard
+        .as_deref()
+        .map(|s| Shard::parse(s, args.shard_offset))
+        .transpose()?;
+    if let (Some(s), Some(text)) = (&shard, &args.shard)
+        && text.starts_with("auto")
+        && !args.quiet
+    {
+        let source = TASK_INDEX_VARIABLES
+            .iter()
+            .find_map(|v| std::env::var(v).ok().map(|x| format!("{v}={x}")))
+            .unwrap_or_default();
+        eprintln!("shard {}/{} (from {source})", s.k, s.n);
+    }
+    let requested_jobs = super::resolve_jobs(args.jobs)?;
     let dir = SweepDir::for_spec(&spec, args.out.as_deref());
     if dir.root().exists() && !dir.root().is_dir() {
         return Err(Error::Input(format!(
@@ -73,92 +112,148 @@ pub fn run(args: &RunArgs) -> Result<()> {
     let spec_text = apply_overrides(&spec_text, &overrides)
         .map_err(|e| Error::Input(format!("{}: {e}", args.spec.display())))?;
     let experiment = Experiment::new(spec)?;
+    let hash = canonical::hash(experiment.spec());
 
-    let ledger_path = match &shard {
-        None => dir.ledger_path(),
-        Some(s) => s.ledger_path(&dir),
+    // One writer: lock first, then look at the directory.
+    let wait = Duration::from_secs(args.wait_lock);
+    let _dir_lock = match shard {
+        None => dir.lock_exclusive(wait)?,
+        Some(_) => dir.lock_shared(wait)?,
     };
-    // Refuse before computing anything.
-    let owned_exists = match &shard {
-        None => dir.holds_sweep(),
-        Some(s) => s.ledger_path(&dir).exists() || s.csv_path(&dir).exists(),
+    let files = shard.map(|s| ShardFiles::new(&dir, s));
+    let _shard_lock = match (&shard, &files) {
+        (Some(s), Some(files)) => {
+            std::fs::create_dir_all(dir.shards_dir())
+                .map_err(|e| Error::io(format!("creating {}", dir.shards_dir().display()), e))?;
+            let path = files.lock_path();
+            Some(Lock::take(&path, Mode::Exclusive, wait)?.ok_or_else(|| {
+                Error::Input(format!(
+                    "shard {}/{} of {} is being written by {}",
+                    s.k,
+                    s.n,
+                    dir.root().display(),
+                    Lock::holder(&path)
+                ))
+            })?)
+        }
+        _ => None,
     };
-    if owned_exists && !args.resume && !args.force {
-        let what = match &shard {
-            None => format!("{} already holds a sweep", dir.root().display()),
-            Some(s) => format!("{} already exists", s.csv_path(&dir).display()),
-        };
-        return Err(Error::Input(format!(
-            "{what}; use --resume to continue it or --force to discard it (or choose another --out)"
-        )));
-    }
-    if args.force && owned_exists {
-        match &shard {
-            None => dir.remove_sweep_files()?,
-            Some(s) => s.remove_files(&dir)?,
+
+    let recorded = match &shard {
+        None => {
+            let holds = dir.holds_sweep();
+            if holds && !args.resume && !args.force {
+                return Err(Error::Input(format!(
+                    "{} already holds a sweep; use --resume to continue it or --force to discard it (or choose another --out)",
+                    dir.root().display()
+                )));
+            }
+            if args.force && holds {
+                dir.remove_sweep_files()?;
+            }
+            if !(args.resume && holds) {
+                let foreign = dir.foreign_files();
+                if let Some(first) = foreign.first() {
+                    return Err(Error::Input(format!(
+                        "{} exists but was not written by srl; move it (or choose another --out): srl never overwrites files it did not write",
+                        first.display()
+                    )));
+                }
+            }
+            !args.force && dir.check_recorded(experiment.spec())?
+        }
+        Some(s) => {
+            let files = files.expect("a shard has files");
+            if args.force {
+                files.remove_files()?;
+            } else if files.completed(&hash).is_some() {
+                if !args.quiet {
+                    eprintln!(
+                        "shard {}/{} of {} is already complete; nothing to do",
+                        s.k,
+                        s.n,
+                        dir.root().display()
+                    );
+                }
+                return Ok(());
+            }
+            dir.check_recorded(experiment.spec())?
+        }
+    };
+    dir.create()?;
+    if !recorded {
+        match shard {
+            None => {
+                dir.own("spec.toml")?;
+                write_atomic(&dir.spec_path(), spec_text.as_bytes())?;
+            }
+            Some(_) => {
+                // Shards started together: the first writes the spec, the others check it.
+                if write_new(&dir.spec_path(), spec_text.as_bytes())? {
+                    dir.own("spec.toml")?;
+                }
+                dir.check_recorded(experiment.spec())?;
+            }
         }
     }
-    // The spec recorded in the directory must match (for a resume, and for every shard).
-    let recorded = if args.force && shard.is_none() {
-        false
-    } else {
-        dir.check_recorded(experiment.spec())?
-    };
-    std::fs::create_dir_all(dir.root())
-        .map_err(|e| Error::io(format!("creating {}", dir.root().display()), e))?;
-    if shard.is_some() {
-        std::fs::create_dir_all(dir.shards_dir())
-            .map_err(|e| Error::io(format!("creating {}", dir.shards_dir().display()), e))?;
-    }
-    if !recorded {
-        write_atomic(&dir.spec_path(), spec_text.as_bytes())?;
-    }
 
-    let ledger = read_ledger(&ledger_path)?;
-    let total = experiment.n_runs();
-    let mine: Vec<u64> = (0..total)
+    let ledger_path = files.map_or_else(|| dir.ledger_path(), |f| f.ledger_path());
+    if shard.is_none() {
+        dir.own("ledger.jsonl")?;
+    }
+    let expect = Expectation::new(&experiment, shard);
+    let (finished, scanned) = finished_runs(&ledger_path, &expect)?;
+    let mine: Vec<u64> = (0..experiment.n_runs())
         .filter(|id| shard.as_ref().is_none_or(|s| s.owns(*id)))
         .collect();
     let pending: Vec<u64> = mine
         .iter()
         .copied()
-        .filter(|id| !ledger.entries.contains_key(id))
+        .filter(|&id| !finished[id as usize])
         .collect();
     let already = (mine.len() - pending.len()) as u64;
+    let jobs = cap_jobs(requested_jobs, pending.len(), args.quiet);
 
     let start_time = SystemTime::now();
     let started = Instant::now();
-    let mut writer = LedgerWriter::open(&ledger_path, ledger.complete_len)?;
-    drop(ledger);
-    let stop = Arc::new(AtomicBool::new(false));
-    let on_signal = Arc::clone(&stop);
-    let _ = ctrlc::set_handler(move || on_signal.store(true, Ordering::SeqCst));
-
+    let mut writer = LedgerWriter::open(&ledger_path, scanned.complete_len)?;
     let display = ProgressDisplay::new(args.quiet, pending.len() as u64);
-    let executed = execute(&experiment, &pending, jobs, &mut writer, &stop, &|p| {
-        if let Some(d) = &display {
-            d.update(p);
-        }
-    });
+    let executed = execute(
+        &experiment,
+        &pending,
+        jobs,
+        &mut writer,
+        &signals.flags,
+        &|p| {
+            signals.progress(jobs, p.done, p.in_flight);
+            if let Some(d) = &display {
+                d.update(p);
+            }
+        },
+    );
     if let Some(d) = &display {
         d.finish();
     }
     let executed = executed?;
+    drop(writer);
     let wall = started.elapsed().as_secs_f64();
-    if executed.stopped {
-        let mut resume = format!(
-            "srl-sweep run {} --out {} --resume",
+    if executed.stopped || signals.stopped() {
+        let mut again = format!(
+            "srl-sweep run {} --out {}",
             args.spec.display(),
             dir.root().display()
         );
-        for s in &args.set {
-            resume.push_str(&format!(" --set {s}"));
+        if shard.is_none() {
+            again.push_str(" --resume");
         }
-        if let Some(s) = &args.shard {
-            resume.push_str(&format!(" --shard {s}"));
+        for s in &args.set {
+            again.push_str(&format!(" --set {s}"));
+        }
+        if let Some(s) = &shard {
+            again.push_str(&format!(" --shard {}/{}", s.k, s.n));
         }
         return Err(Error::Interrupted(format!(
-            "interrupted: {} of {} runs are saved in {}; resume with:\n  {resume}",
+            "interrupted: {} of {} runs are saved in {}; continue with:\n  {again}",
             already + executed.runs,
             mine.len(),
             ledger_path.display()
@@ -173,9 +268,9 @@ pub fn run(args: &RunArgs) -> Result<()> {
         env_steps_this_invocation: executed.env_steps,
         jobs,
     };
-    match &shard {
-        Some(s) => {
-            s.finish(&dir, &experiment, &timing)?;
+    match (&shard, &files) {
+        (Some(s), Some(files)) => {
+            files.finish(&experiment, &timing)?;
             if !args.quiet {
                 eprintln!(
                     "shard {}/{}: {} runs in {:.2} s; when every shard is done: srl-sweep merge {}",
@@ -187,16 +282,25 @@ pub fn run(args: &RunArgs) -> Result<()> {
                 );
             }
         }
-        None => {
-            let ledger = read_ledger(&ledger_path)?;
-            let entries: Vec<&LedgerEntry> = ledger.entries.values().collect();
-            finalize(&dir, &experiment, &entries, &timing, args.save_curves)?;
-            drop(ledger);
-            super::report::write_report(&dir, args.quiet, Some(jobs))?;
+        _ => {
+            let mut collection = Collection::new(&experiment, args.save_curves);
+            scan(&ledger_path, &expect, |e| {
+                collection.add(e);
+                Ok(())
+            })?;
+            let m = manifest(
+                &experiment,
+                &timing,
+                collection.runs(),
+                collection.env_steps(),
+                None,
+            );
+            finalize(&dir, &experiment, collection, &m)?;
+            super::report::write_report(&dir, args.quiet, Some(jobs), &signals)?;
             if !args.quiet {
                 eprintln!(
                     "{} runs ({} now) in {:.2} s wall with {jobs} jobs; results in {}",
-                    total,
+                    experiment.n_runs(),
                     executed.runs,
                     wall,
                     dir.root().display()

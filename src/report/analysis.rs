@@ -6,6 +6,7 @@
 
 use rand::RngExt;
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use crate::named::Named;
 
@@ -94,6 +95,8 @@ pub struct Comparison {
     pub p_holm: f64,
     /// Replicates per cell for 80% power at α = 0.05 to detect the observed RMST difference.
     pub seeds_for_80pct_power: Option<u64>,
+    /// Why the intervals are empty, when they are.
+    pub note: Option<String>,
 }
 
 /// The A/A check on one baseline cell.
@@ -297,6 +300,41 @@ pub fn compare(
     } else {
         f64::NAN
     };
+    if n < 2 {
+        // One pair: point estimates only; no resampling can say how far they may be off.
+        return Comparison {
+            cell_id: ids.0,
+            baseline_id: ids.1,
+            metric,
+            horizon,
+            n_pairs: n as u64,
+            delta_median: Interval {
+                value: if delta_median_hat.is_finite() {
+                    delta_median_hat
+                } else {
+                    f64::NAN
+                },
+                lo: f64::NAN,
+                hi: f64::NAN,
+            },
+            delta_rmst: Interval {
+                value: delta_rmst_hat,
+                lo: f64::NAN,
+                hi: f64::NAN,
+            },
+            prob_improvement: Interval {
+                value: p_hat,
+                lo: f64::NAN,
+                hi: f64::NAN,
+            },
+            logrank_chi2: lr.statistic,
+            logrank_p: lr.p_value,
+            welch_p,
+            p_holm: f64::NAN,
+            seeds_for_80pct_power: None,
+            note: Some("one replicate per cell: no interval can be computed".into()),
+        };
+    }
     let restricted = |s: &[TimeToEvent]| s.iter().map(|o| o.time.min(tau)).collect::<Vec<_>>();
     let power = seeds_for_power(
         delta_rmst_hat,
@@ -391,6 +429,7 @@ pub fn compare(
         welch_p,
         p_holm: f64::NAN,
         seeds_for_80pct_power: power,
+        note: None,
     }
 }
 
@@ -446,6 +485,7 @@ pub fn cell_observations(
 }
 
 /// Runs every analysis of a sweep.
+/// Runs every analysis of a sweep; `None` when `stop` was set before it finished.
 pub fn analyse(
     task: Task,
     episodes: u32,
@@ -453,7 +493,9 @@ pub fn analyse(
     runs: &[RunRecord],
     cfg: &BootstrapConfig,
     aa_splits: u32,
-) -> Analysis {
+    stop: &AtomicBool,
+) -> Option<Analysis> {
+    let stopped = || stop.load(Ordering::Relaxed);
     let metrics = Metric::for_task(task);
     let horizons: Vec<f64> = metrics.iter().map(|m| m.horizon(episodes)).collect();
     let observations: Vec<Vec<Vec<TimeToEvent>>> = cells
@@ -469,17 +511,20 @@ pub fn analyse(
     let jobs: Vec<(usize, usize)> = (0..cells.len())
         .flat_map(|c| (0..metrics.len()).map(move |m| (c, m)))
         .collect();
-    let flat: Vec<MetricSummary> = jobs
+    let flat: Option<Vec<MetricSummary>> = jobs
         .par_iter()
         .map(|&(c, m)| {
-            summarise(
-                &observations[c][m],
-                horizons[m],
-                cfg,
-                &format!("cell={c};metric={}", metrics[m].name()),
-            )
+            (!stopped()).then(|| {
+                summarise(
+                    &observations[c][m],
+                    horizons[m],
+                    cfg,
+                    &format!("cell={c};metric={}", metrics[m].name()),
+                )
+            })
         })
         .collect();
+    let flat = flat?;
     let mut summaries: Vec<Vec<MetricSummary>> = vec![Vec::new(); cells.len()];
     for ((c, _), s) in jobs.iter().zip(flat) {
         summaries[*c].push(s);
@@ -491,21 +536,24 @@ pub fn analyse(
         .filter_map(|c| baseline_of(cells, c).map(|b| (c.id, b)))
         .flat_map(|(c, b)| (0..metrics.len()).map(move |m| (c, b, m)))
         .filter(|&(c, b, m)| {
-            observations[c][m].len() == observations[b][m].len() && observations[c][m].len() >= 2
+            observations[c][m].len() == observations[b][m].len() && !observations[c][m].is_empty()
         })
         .collect();
-    let mut comparisons: Vec<Comparison> = pairs
+    let comparisons: Option<Vec<Comparison>> = pairs
         .par_iter()
         .map(|&(c, b, m)| {
-            compare(
-                (c, b),
-                &observations[c][m],
-                &observations[b][m],
-                (metrics[m], horizons[m]),
-                cfg,
-            )
+            (!stopped()).then(|| {
+                compare(
+                    (c, b),
+                    &observations[c][m],
+                    &observations[b][m],
+                    (metrics[m], horizons[m]),
+                    cfg,
+                )
+            })
         })
         .collect();
+    let mut comparisons = comparisons?;
     let adjusted = holm(&comparisons.iter().map(|c| c.logrank_p).collect::<Vec<_>>());
     for (c, p) in comparisons.iter_mut().zip(adjusted) {
         c.p_holm = p;
@@ -541,11 +589,14 @@ pub fn analyse(
                 rate,
             })
         });
-    Analysis {
+    if stopped() {
+        return None;
+    }
+    Some(Analysis {
         metrics,
         horizons,
         summaries,
         comparisons,
         aa,
-    }
+    })
 }

@@ -85,6 +85,7 @@ pub fn render(model: &ReportModel) -> Value {
                 "welch_p": {"value": jnum(k.welch_p), "test": "Welch t on raw values, only where neither sample is censored"},
                 "p_holm": {"value": jnum(k.p_holm), "method": "Holm step-down over all log-rank p-values of this report"},
                 "seeds_for_80pct_power": {"value": k.seeds_for_80pct_power, "method": "normal (Welch) approximation for the RMST difference, alpha 0.05 two-sided"},
+                "note": k.note,
             })
         })
         .collect();

@@ -38,27 +38,8 @@ pub struct ReportInputs {
 /// Reads `dir`'s spec.toml, runs.csv and curves.csv.
 pub fn load(dir: &SweepDir) -> Result<ReportInputs> {
     let experiment = dir.recorded_experiment()?;
-    let runs_path = dir.file("runs.csv");
-    let runs = read_runs(&runs_path)?;
+    let runs = read_runs(&dir.file("runs.csv"), &experiment)?;
     let curves = read_curves(&dir.file("curves.csv"))?;
-    let cells = experiment.cells();
-    if runs.len() as u64 != experiment.n_runs() {
-        return Err(Error::Input(format!(
-            "{}: has {} runs, the spec has {}; run or merge the sweep first",
-            runs_path.display(),
-            runs.len(),
-            experiment.n_runs()
-        )));
-    }
-    if let Some(bad) = runs.iter().find(|r| r.cell_id >= cells.len()) {
-        return Err(Error::Input(format!(
-            "{}: run {} names cell {}, the spec has {}",
-            runs_path.display(),
-            bad.run_id,
-            bad.cell_id,
-            cells.len()
-        )));
-    }
     Ok(ReportInputs {
         experiment,
         runs,
@@ -67,22 +48,23 @@ pub fn load(dir: &SweepDir) -> Result<ReportInputs> {
 }
 
 /// Renders `model` and writes summary.csv, comparisons.csv, report.json, report.md and
-/// figures/ into `dir`, each file atomically.
+/// figures/ into `dir`, each file atomically and recorded in the directory's inventory.
 pub fn write(dir: &SweepDir, model: &ReportModel) -> Result<()> {
     let figures_dir = dir.file("figures");
     std::fs::create_dir_all(&figures_dir)
         .map_err(|e| Error::io(format!("creating {}", figures_dir.display()), e))?;
+    let write = |name: &str, bytes: &[u8]| -> Result<()> {
+        dir.own(name)?;
+        write_atomic(&dir.file(name), bytes)
+    };
     for figure in &model.figures {
         let svg = svg::svg(&figure.chart)?;
-        write_atomic(&figures_dir.join(&figure.file), svg.as_bytes())?;
+        write(&format!("figures/{}", figure.file), svg.as_bytes())?;
     }
-    write_atomic(&dir.file("summary.csv"), &tables::summary_csv(model)?)?;
-    write_atomic(
-        &dir.file("comparisons.csv"),
-        &tables::comparisons_csv(model)?,
-    )?;
+    write("summary.csv", &tables::summary_csv(model)?)?;
+    write("comparisons.csv", &tables::comparisons_csv(model)?)?;
     let mut json = serde_json::to_string_pretty(&json::render(model)).expect("serialisable");
     json.push('\n');
-    write_atomic(&dir.file("report.json"), json.as_bytes())?;
-    write_atomic(&dir.file("report.md"), markdown::render(model).as_bytes())
+    write("report.json", json.as_bytes())?;
+    write("report.md", markdown::render(model).as_bytes())
 }

@@ -3,6 +3,7 @@
 //! what is here.
 
 use std::fmt::Write as _;
+use std::sync::atomic::AtomicBool;
 
 use crate::control::lq::LqVariant;
 use crate::control::{Recovery, run_recovery};
@@ -196,8 +197,14 @@ pub struct ReportModel {
 }
 
 impl ReportModel {
-    /// Computes the report of `experiment` from its runs and curves.
-    pub fn build(experiment: &Experiment, runs: &[RunRecord], curves: &[CurveRow]) -> Self {
+    /// Computes the report of `experiment` from its runs and curves; `None` when `stop` was set
+    /// before it finished.
+    pub fn build(
+        experiment: &Experiment,
+        runs: &[RunRecord],
+        curves: &[CurveRow],
+        stop: &AtomicBool,
+    ) -> Option<Self> {
         let spec = experiment.spec();
         let cells = experiment.cells().to_vec();
         let bootstrap = BootstrapConfig {
@@ -212,7 +219,8 @@ impl ReportModel {
             runs,
             &bootstrap,
             spec.report.aa_splits,
-        );
+            stop,
+        )?;
         let meta = Meta {
             name: spec.name.clone(),
             task: spec.task,
@@ -238,7 +246,7 @@ impl ReportModel {
         };
         model.figures = figures(experiment, &model, curves);
         model.figures.extend(impulse_figures(traces));
-        model
+        Some(model)
     }
 
     /// The confidence level as a percentage ("95").
@@ -346,7 +354,9 @@ fn finding(meta: &Meta, cells: &[Cell], analysis: &Analysis, c: &Comparison) -> 
     );
     let replicates = meta.replicates;
     let mut warnings = Vec::new();
-    if u64::from(replicates) < 30 {
+    if let Some(note) = &c.note {
+        warnings.push(note.clone());
+    } else if u64::from(replicates) < 30 {
         warnings.push(format!(
             "only {replicates} replicates per cell: intervals are wide"
         ));

@@ -93,6 +93,7 @@ struct ComparisonRow {
     welch_p: String,
     p_holm: String,
     seeds_for_80pct_power: Option<u64>,
+    note: String,
 }
 
 /// The bytes of comparisons.csv: one row per supervised cell and metric.
@@ -133,6 +134,7 @@ pub fn comparisons_csv(model: &ReportModel) -> Result<Vec<u8>> {
                 welch_p: num(c.welch_p),
                 p_holm: num(c.p_holm),
                 seeds_for_80pct_power: c.seeds_for_80pct_power,
+                note: c.note.clone().unwrap_or_default(),
             }
         })
         .collect();
@@ -144,7 +146,7 @@ pub fn comparisons_csv(model: &ReportModel) -> Result<Vec<u8>> {
 }
 
 impl ComparisonRow {
-    const HEADER: [&'static str; 23] = [
+    const HEADER: [&'static str; 24] = [
         "cell_id",
         "epsilon",
         "alpha",
@@ -168,6 +170,7 @@ impl ComparisonRow {
         "welch_p",
         "p_holm",
         "seeds_for_80pct_power",
+        "note",
     ];
 }
 
@@ -201,6 +204,7 @@ mod tests {
             welch_p: String::new(),
             p_holm: String::new(),
             seeds_for_80pct_power: None,
+            note: String::new(),
         };
         let bytes = csv_records(&[row]).unwrap();
         let text = String::from_utf8(bytes).unwrap();

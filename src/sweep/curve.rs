@@ -1,4 +1,14 @@
-//! Learning curves at bounded resolution: memory does not grow with the number of episodes.
+//! Learning curves at bounded resolution, summarised exactly in memory that does not grow with
+//! the number of runs or episodes.
+//!
+//! A run's curve is the *sum* of its per-episode values (integers: steps) over each block of
+//! episodes, so every summary is exact integer arithmetic: the per-cell histogram of block sums
+//! gives the mean, its t-interval and the type-7 quartiles of the block means whatever order the
+//! runs arrive in (threads, shards, resumes).
+
+use std::collections::BTreeMap;
+
+use statrs::distribution::{ContinuousCDF, StudentsT};
 
 /// Block layout of a curve: `episodes` split into blocks of `block` consecutive episodes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -27,14 +37,20 @@ impl CurveLayout {
         let first = b * self.block + 1;
         (first, ((b + 1) * self.block).min(self.episodes))
     }
+
+    /// Number of episodes in block `b`.
+    pub fn len_of(&self, b: u32) -> u32 {
+        let (first, last) = self.episodes_of(b);
+        last + 1 - first
+    }
 }
 
-/// Accumulates one run's per-episode values into block means.
+/// Accumulates one run's per-episode values into block sums.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CurveAccumulator {
     layout: CurveLayout,
-    means: Vec<f64>,
-    sum: f64,
+    sums: Vec<u64>,
+    sum: u64,
     count: u32,
 }
 
@@ -43,16 +59,16 @@ impl CurveAccumulator {
     pub fn new(layout: CurveLayout) -> Self {
         CurveAccumulator {
             layout,
-            means: Vec::with_capacity(layout.blocks as usize),
-            sum: 0.0,
+            sums: Vec::with_capacity(layout.blocks as usize),
+            sum: 0,
             count: 0,
         }
     }
 
     /// Adds the next episode's value.
     #[inline]
-    pub fn push(&mut self, value: f64) {
-        self.sum += value;
+    pub fn push(&mut self, value: u32) {
+        self.sum += u64::from(value);
         self.count += 1;
         if self.count == self.layout.block {
             self.flush();
@@ -61,16 +77,126 @@ impl CurveAccumulator {
 
     fn flush(&mut self) {
         if self.count > 0 {
-            self.means.push(self.sum / f64::from(self.count));
-            self.sum = 0.0;
+            self.sums.push(self.sum);
+            self.sum = 0;
             self.count = 0;
         }
     }
 
-    /// The block means (a final partial block included).
-    pub fn finish(mut self) -> Vec<f64> {
+    /// The block sums (a final partial block included).
+    pub fn finish(mut self) -> Vec<u64> {
         self.flush();
-        self.means
+        self.sums
+    }
+}
+
+/// The distribution over runs of one block's mean, as curves.csv reports it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BlockSummary {
+    /// Runs.
+    pub n: u64,
+    /// Mean of the block means.
+    pub mean: f64,
+    /// Student-t interval of the mean at the requested level (NaN for n < 2).
+    pub mean_lo: f64,
+    /// Upper end.
+    pub mean_hi: f64,
+    /// Median (type 7).
+    pub median: f64,
+    /// First quartile (type 7).
+    pub q1: f64,
+    /// Third quartile (type 7).
+    pub q3: f64,
+}
+
+/// The histogram of one block's sums over runs.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct BlockHistogram {
+    counts: BTreeMap<u64, u64>,
+}
+
+impl BlockHistogram {
+    /// Adds one run's block sum.
+    pub fn add(&mut self, sum: u64) {
+        *self.counts.entry(sum).or_default() += 1;
+    }
+
+    /// Merges another histogram into this one.
+    pub fn merge(&mut self, other: &BlockHistogram) {
+        for (&v, &c) in &other.counts {
+            *self.counts.entry(v).or_default() += c;
+        }
+    }
+
+    /// Runs counted.
+    pub fn n(&self) -> u64 {
+        self.counts.values().sum()
+    }
+
+    /// The k-th smallest sum (0-based).
+    fn nth(&self, k: u64) -> u64 {
+        let mut seen = 0;
+        for (&v, &c) in &self.counts {
+            seen += c;
+            if k < seen {
+                return v;
+            }
+        }
+        *self
+            .counts
+            .keys()
+            .next_back()
+            .expect("a non-empty histogram")
+    }
+
+    /// The type-7 p-quantile of the sums (numpy's default).
+    fn quantile(&self, p: f64) -> f64 {
+        let n = self.n();
+        let h = (n - 1) as f64 * p;
+        let lo = h.floor() as u64;
+        let (a, b) = (self.nth(lo), self.nth((lo + 1).min(n - 1)));
+        a as f64 + (h - lo as f64) * (b as f64 - a as f64)
+    }
+
+    /// The summary of the block means (sums divided by `len` episodes), with a t-interval at
+    /// `confidence`; `None` when empty.
+    pub fn summary(&self, len: u32, confidence: f64) -> Option<BlockSummary> {
+        let n = self.n();
+        if n == 0 {
+            return None;
+        }
+        let len = f64::from(len);
+        let (mut s1, mut s2) = (0u128, 0u128);
+        for (&v, &c) in &self.counts {
+            s1 += u128::from(v) * u128::from(c);
+            s2 += u128::from(v) * u128::from(v) * u128::from(c);
+        }
+        let mean = s1 as f64 / n as f64 / len;
+        let (mean_lo, mean_hi) = if n < 2 {
+            (f64::NAN, f64::NAN)
+        } else {
+            // Sample variance of the sums, exactly: (n·Σv² − (Σv)²) / (n(n − 1)).
+            let numerator = u128::from(n) * s2 - s1 * s1;
+            if numerator == 0 {
+                (mean, mean)
+            } else {
+                let variance = numerator as f64 / (n as f64 * (n - 1) as f64) / (len * len);
+                let se = (variance / n as f64).sqrt();
+                let t = StudentsT::new(0.0, 1.0, (n - 1) as f64)
+                    .expect("valid degrees of freedom")
+                    .inverse_cdf(0.5 + confidence / 2.0);
+                (mean - t * se, mean + t * se)
+            }
+        };
+        Some(BlockSummary {
+            n,
+            mean,
+            mean_lo,
+            mean_hi,
+            median: self.quantile(0.5) / len,
+            q1: self.quantile(0.25) / len,
+            q3: self.quantile(0.75) / len,
+        })
     }
 }
 
@@ -87,14 +213,55 @@ mod tests {
         let l = CurveLayout::new(1001, 200);
         assert_eq!((l.block, l.blocks), (6, 167));
         assert_eq!(l.episodes_of(166), (997, 1001));
+        assert_eq!(l.len_of(166), 5);
     }
 
     #[test]
-    fn means_are_per_block() {
+    fn sums_are_per_block() {
         let mut a = CurveAccumulator::new(CurveLayout::new(5, 2));
-        for v in [1.0, 2.0, 3.0, 10.0, 20.0] {
+        for v in [1, 2, 3, 10, 20] {
             a.push(v);
         }
-        assert_eq!(a.finish(), vec![2.0, 15.0]);
+        assert_eq!(a.finish(), vec![6, 30]);
+    }
+
+    #[test]
+    fn summaries_match_numpy_and_scipy() {
+        // Block means 1.5, 2, 4, 4, 10 (sums of 2 episodes: 3, 4, 8, 8, 20).
+        // numpy: mean 4.3, quantile([.25, .5, .75]) = [2, 4, 4];
+        // scipy.stats.t.interval(0.95, 4, loc=4.3, scale=sem) gives 4.3 ± t·sem.
+        let mut h = BlockHistogram::default();
+        for s in [8, 3, 20, 4, 8] {
+            h.add(s);
+        }
+        let s = h.summary(2, 0.95).unwrap();
+        assert_eq!(s.n, 5);
+        assert!((s.mean - 4.3).abs() < 1e-12);
+        assert_eq!((s.q1, s.median, s.q3), (2.0, 4.0, 4.0));
+        // Sample variance of the means 45.8 / 4 = 11.45; sem = sqrt(11.45 / 5); t(0.975, 4) =
+        // 2.7764451051977987.
+        let half = 2.776_445_105_197_799 * (11.45f64 / 5.0).sqrt();
+        assert!((s.mean_lo - (4.3 - half)).abs() < 1e-9, "{}", s.mean_lo);
+        assert!((s.mean_hi - (4.3 + half)).abs() < 1e-9);
+    }
+
+    #[test]
+    fn order_of_arrival_does_not_matter() {
+        let (mut a, mut b, mut c) = (
+            BlockHistogram::default(),
+            BlockHistogram::default(),
+            BlockHistogram::default(),
+        );
+        for s in [5, 1, 9, 9, 2] {
+            a.add(s);
+        }
+        for s in [9, 2, 5] {
+            b.add(s);
+        }
+        for s in [1, 9] {
+            c.add(s);
+        }
+        b.merge(&c);
+        assert_eq!(a.summary(3, 0.95), b.summary(3, 0.95));
     }
 }

@@ -1,5 +1,5 @@
 //! Running the pending runs of an experiment in parallel into a ledger. Nothing here prints,
-//! installs a signal handler or owns global state: the caller hands in the stop flag and a
+//! installs a signal handler or owns global state: the caller hands in the stop flags and a
 //! progress callback.
 
 use std::sync::Mutex;
@@ -8,9 +8,27 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use rayon::prelude::*;
 
 use crate::error::{Error, Result};
+use crate::spec::canonical;
 
 use super::experiment::Experiment;
 use super::ledger::{LedgerEntry, LedgerWriter};
+
+/// How a caller stops an execution: `stop` starts no new run (the runs in flight finish and are
+/// written); `abandon` also drops the runs in flight at their next episode.
+#[derive(Debug, Default)]
+pub struct StopFlags {
+    /// Start no new run.
+    pub stop: AtomicBool,
+    /// Drop the runs in flight.
+    pub abandon: AtomicBool,
+}
+
+impl StopFlags {
+    /// Whether a stop was asked for.
+    pub fn stopped(&self) -> bool {
+        self.stop.load(Ordering::SeqCst)
+    }
+}
 
 /// How far an execution has got; passed to the progress callback after every run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -35,21 +53,20 @@ pub struct Executed {
 }
 
 /// Runs `pending` on a pool of `jobs` threads, appending each finished run to `ledger` at once.
-///
-/// When `stop` is set no new run starts; the runs in flight finish and are written. A write
-/// error stops the execution and is returned.
+/// A write error stops the execution and is returned.
 pub fn execute(
     experiment: &Experiment,
     pending: &[u64],
     jobs: usize,
     ledger: &mut LedgerWriter,
-    stop: &AtomicBool,
+    flags: &StopFlags,
     on_progress: &(dyn Fn(Progress) + Sync),
 ) -> Result<Executed> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(jobs)
         .build()
         .map_err(|e| Error::Failed(format!("starting {jobs} worker threads: {e}")))?;
+    let hash = canonical::hash(experiment.spec());
     let done = AtomicU64::new(0);
     let started = AtomicU64::new(0);
     let env_steps = AtomicU64::new(0);
@@ -58,18 +75,21 @@ pub fn execute(
     let ledger = Mutex::new(ledger);
     pool.install(|| {
         pending.par_iter().for_each(|&run_id| {
-            if stop.load(Ordering::Relaxed) {
+            if flags.stop.load(Ordering::Relaxed) {
                 return;
             }
             started.fetch_add(1, Ordering::Relaxed);
-            let run = experiment.run(run_id);
+            let Some(run) = experiment.run(run_id, &flags.abandon) else {
+                started.fetch_sub(1, Ordering::Relaxed);
+                return;
+            };
             let steps = run.record.total_steps;
             // Serialise outside the lock: the lock is held only for the write.
-            let line = LedgerEntry::new(run).to_line();
+            let line = LedgerEntry::new(&hash, run).to_line();
             let written = ledger.lock().expect("ledger lock").append(&line);
             if let Err(e) = written {
                 *write_error.lock().expect("error lock") = Some(e);
-                stop.store(true, Ordering::SeqCst);
+                flags.stop.store(true, Ordering::SeqCst);
                 started.fetch_sub(1, Ordering::Relaxed);
                 return;
             }

@@ -3,6 +3,7 @@
 //! for a figure.
 
 use std::collections::BTreeMap;
+use std::sync::atomic::AtomicBool;
 
 use crate::agent::{AgentParams, QTable};
 use crate::control::lq::LqController;
@@ -61,8 +62,8 @@ pub struct Replay {
 pub struct FinishedRun {
     /// The metrics.
     pub record: RunRecord,
-    /// One block-mean curve per curve metric of the task.
-    pub curves: Vec<Vec<f64>>,
+    /// One curve of block sums per curve metric of the task.
+    pub curves: Vec<Vec<u64>>,
 }
 
 /// Everything a sweep needs to run any replicate of any cell.
@@ -223,8 +224,20 @@ impl Experiment {
         &self,
         cell: &Cell,
         replicate: u32,
-        mut on_episode: impl FnMut(Episode<'_>),
+        on_episode: impl FnMut(Episode<'_>),
     ) -> Replay {
+        self.replay_until(cell, replicate, &AtomicBool::new(false), on_episode)
+            .expect("never abandoned")
+    }
+
+    /// [`Self::replay`], abandoned (`None`) within an episode of `abandon` being set.
+    pub fn replay_until(
+        &self,
+        cell: &Cell,
+        replicate: u32,
+        abandon: &AtomicBool,
+        mut on_episode: impl FnMut(Episode<'_>),
+    ) -> Option<Replay> {
         let seeds = self.seeds(cell, replicate);
         let mut record = RunRecord {
             run_id: self.run_id(cell, replicate),
@@ -239,13 +252,13 @@ impl Experiment {
         };
         let mut policy = None;
         if let Some(training) = self.grid_training(cell) {
-            let outcome = training.run(&seeds, |e| on_episode(Episode::Grid(e)));
+            let outcome = training.run_until(&seeds, abandon, |e| on_episode(Episode::Grid(e)))?;
             record.e_conv = outcome.e_conv;
             record.e_find = outcome.e_find;
             record.total_steps = outcome.total_steps;
         } else if let Some(training) = self.cartpole_training(cell) {
             let (outcome, q) =
-                training.run_with_table(&seeds, |e| on_episode(Episode::CartPole(e)));
+                training.run_until(&seeds, abandon, |e| on_episode(Episode::CartPole(e)))?;
             record.e_conv = outcome.e_conv;
             record.e_find = outcome.e_find;
             record.total_steps = outcome.total_steps;
@@ -258,11 +271,12 @@ impl Experiment {
             });
             policy = Some(q);
         }
-        Replay { record, policy }
+        Some(Replay { record, policy })
     }
 
-    /// Runs `run_id` as a sweep does: its metrics and its block-mean learning curves.
-    pub fn run(&self, run_id: u64) -> FinishedRun {
+    /// Runs `run_id` as a sweep does: its metrics and its block-sum learning curves; `None` when
+    /// `abandon` was set before it finished.
+    pub fn run(&self, run_id: u64, abandon: &AtomicBool) -> Option<FinishedRun> {
         let (cell, replicate) = self.locate(run_id);
         let layout = self.curve_layout();
         let mut curves: Vec<CurveAccumulator> = self
@@ -270,16 +284,16 @@ impl Experiment {
             .iter()
             .map(|_| CurveAccumulator::new(layout))
             .collect();
-        let replay = self.replay(cell, replicate, |episode| match episode {
-            Episode::Grid(e) => curves[0].push(f64::from(e.steps)),
+        let replay = self.replay_until(cell, replicate, abandon, |episode| match episode {
+            Episode::Grid(e) => curves[0].push(e.steps),
             Episode::CartPole(e) => {
-                curves[0].push(f64::from(e.training.steps_upright));
-                curves[1].push(f64::from(e.training.longest_upright));
+                curves[0].push(e.training.steps_upright);
+                curves[1].push(e.training.longest_upright);
             }
-        });
-        FinishedRun {
+        })?;
+        Some(FinishedRun {
             record: replay.record,
             curves: curves.into_iter().map(CurveAccumulator::finish).collect(),
-        }
+        })
     }
 }

@@ -1,16 +1,24 @@
-//! Finishing a sweep: `runs.csv`, `curves.csv` and `manifest.json` from the ledger's records.
+//! Finishing a sweep: the ledger's records are folded run by run into what `runs.csv`,
+//! `curves.csv` and `manifest.json` need — the records themselves and per-cell histograms of the
+//! curves' block sums — so memory does not grow with the curves stored.
 
 use std::time::SystemTime;
 
+use serde_json::{Value, json};
+
 use crate::error::{Error, Result};
 use crate::files::write_atomic;
+use crate::format::utc_timestamp;
 use crate::named::Named;
 use crate::spec::canonical;
 
+use super::curve::BlockHistogram;
 use super::dir::SweepDir;
 use super::experiment::Experiment;
 use super::ledger::LedgerEntry;
+use super::lock::host_name;
 use super::outputs::{curves_csv, curves_runs_csv, runs_csv};
+use super::record::RunRecord;
 
 /// Timing of one invocation, for manifest.json.
 #[derive(Debug, Clone, Copy)]
@@ -29,44 +37,132 @@ pub struct Timing {
     pub jobs: usize,
 }
 
-/// Checks that every run is present, then writes runs.csv, curves.csv and manifest.json.
+/// The runs of a sweep (or of a shard), folded one by one as they are read.
+#[derive(Debug)]
+pub struct Collection {
+    records: Vec<Option<RunRecord>>,
+    histograms: Vec<BlockHistogram>,
+    curves: Option<Vec<(RunRecord, Vec<Vec<u64>>)>>,
+    metrics: usize,
+    blocks: usize,
+    env_steps: u64,
+    runs: u64,
+}
+
+impl Collection {
+    /// An empty collection for `experiment`; `keep_curves` keeps every run's curve (for
+    /// `--save-curves`).
+    pub fn new(experiment: &Experiment, keep_curves: bool) -> Self {
+        let metrics = experiment.curve_metrics().len();
+        let blocks = experiment.curve_layout().blocks as usize;
+        Collection {
+            records: vec![None; experiment.n_runs() as usize],
+            histograms: vec![
+                BlockHistogram::default();
+                experiment.cells().len() * metrics * blocks
+            ],
+            curves: keep_curves.then(Vec::new),
+            metrics,
+            blocks,
+            env_steps: 0,
+            runs: 0,
+        }
+    }
+
+    /// Folds in one checked ledger entry.
+    pub fn add(&mut self, entry: LedgerEntry) {
+        let r = entry.record;
+        for (m, curve) in entry.curves.iter().enumerate() {
+            let base = (r.cell_id * self.metrics + m) * self.blocks;
+            for (b, &sum) in curve.iter().enumerate() {
+                self.histograms[base + b].add(sum);
+            }
+        }
+        self.env_steps += r.total_steps;
+        self.runs += 1;
+        let id = r.run_id as usize;
+        if let Some(curves) = &mut self.curves {
+            curves.push((r.clone(), entry.curves));
+        }
+        self.records[id] = Some(r);
+    }
+
+    /// Runs collected.
+    pub fn runs(&self) -> u64 {
+        self.runs
+    }
+
+    /// Environment steps of the runs collected.
+    pub fn env_steps(&self) -> u64 {
+        self.env_steps
+    }
+
+    /// The first run id not collected, if any.
+    pub fn first_missing(&self) -> Option<u64> {
+        self.records
+            .iter()
+            .position(Option::is_none)
+            .map(|i| i as u64)
+    }
+
+    /// The collected records in run-id order.
+    pub fn records(&self) -> impl Iterator<Item = &RunRecord> {
+        self.records.iter().flatten()
+    }
+}
+
+/// Checks that every run is present, then writes runs.csv, curves.csv, curves_runs.csv (when
+/// kept) and manifest.json, recording them in the directory's inventory.
 pub fn finalize(
     dir: &SweepDir,
     experiment: &Experiment,
-    entries: &[&LedgerEntry],
-    timing: &Timing,
-    save_curves: bool,
+    mut collection: Collection,
+    manifest: &Value,
 ) -> Result<()> {
-    let total = experiment.n_runs();
-    if entries.len() as u64 != total {
+    if let Some(missing) = collection.first_missing() {
         return Err(Error::Failed(format!(
-            "{}: {} of {} runs are present",
+            "{}: {} of {} runs are present (first missing: run {missing})",
             dir.root().display(),
-            entries.len(),
-            total
+            collection.runs,
+            experiment.n_runs()
         )));
     }
-    write_atomic(&dir.file("runs.csv"), &runs_csv(experiment, entries)?)?;
-    write_atomic(&dir.file("curves.csv"), &curves_csv(experiment, entries)?)?;
-    if save_curves {
-        write_atomic(
-            &dir.file("curves_runs.csv"),
-            &curves_runs_csv(experiment, entries)?,
-        )?;
+    let write = |name: &str, bytes: &[u8]| -> Result<()> {
+        dir.own(name)?;
+        write_atomic(&dir.file(name), bytes)
+    };
+    write("runs.csv", &runs_csv(experiment, collection.records())?)?;
+    write(
+        "curves.csv",
+        &curves_csv(experiment, &collection.histograms)?,
+    )?;
+    if let Some(curves) = &mut collection.curves {
+        curves.sort_by_key(|(r, _)| r.run_id);
+        write("curves_runs.csv", &curves_runs_csv(experiment, curves)?)?;
     }
-    let env_steps: u64 = entries.iter().map(|e| e.record.total_steps).sum();
-    let manifest = manifest_json(experiment, timing, total, env_steps, None);
-    write_atomic(&dir.file("manifest.json"), manifest.as_bytes())
+    write("manifest.json", pretty(manifest).as_bytes())
 }
 
-/// The manifest's JSON text.
-pub fn manifest_json(
+/// A JSON value as pretty text with a final newline.
+pub fn pretty(value: &Value) -> String {
+    let mut s = serde_json::to_string_pretty(value).expect("serialisable");
+    s.push('\n');
+    s
+}
+
+fn unix(t: SystemTime) -> f64 {
+    t.duration_since(SystemTime::UNIX_EPOCH)
+        .map_or(0.0, |d| d.as_secs_f64())
+}
+
+/// The manifest of an invocation that computed runs (an unsharded sweep or a shard).
+pub fn manifest(
     experiment: &Experiment,
     timing: &Timing,
     runs_completed: u64,
     env_steps_total: u64,
     shard: Option<(u64, u64)>,
-) -> String {
+) -> Value {
     let spec = experiment.spec();
     let commit = env!("SRL_GIT_COMMIT");
     let per_s = |x: u64| {
@@ -76,9 +172,9 @@ pub fn manifest_json(
             0.0
         }
     };
-    let value = serde_json::json!({
+    json!({
         "srl_version": env!("CARGO_PKG_VERSION"),
-        "git_commit": if commit.is_empty() { serde_json::Value::Null } else { commit.into() },
+        "git_commit": if commit.is_empty() { Value::Null } else { commit.into() },
         "spec_hash": canonical::hash(spec),
         "name": spec.name,
         "task": spec.task.name(),
@@ -89,58 +185,85 @@ pub fn manifest_json(
         "runs_total": experiment.n_runs(),
         "runs_completed": runs_completed,
         "env_steps_total": env_steps_total,
-        "shard": shard.map(|(k, n)| serde_json::json!({"k": k, "n": n})),
+        "shard": shard.map(|(k, n)| json!({"k": k, "n": n})),
+        "host": host_name(),
         "jobs": timing.jobs,
         "start_time": utc_timestamp(timing.start_time),
         "end_time": utc_timestamp(timing.end_time),
+        "start_unix": unix(timing.start_time),
+        "end_unix": unix(timing.end_time),
         "wall_seconds": timing.wall_seconds,
         "runs_this_invocation": timing.runs_this_invocation,
         "trainings_per_second": per_s(timing.runs_this_invocation),
         "env_steps_per_second": per_s(timing.env_steps_this_invocation),
-    });
-    let mut s = serde_json::to_string_pretty(&value).expect("serialisable");
-    s.push('\n');
-    s
+    })
 }
 
-/// RFC 3339 UTC time of `t`, to the second.
-pub fn utc_timestamp(t: SystemTime) -> String {
-    let secs = t
-        .duration_since(SystemTime::UNIX_EPOCH)
-        .map_or(0, |d| d.as_secs()) as i64;
-    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
-    // Civil date from days since 1970-01-01 (Howard Hinnant's algorithm).
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z.rem_euclid(146_097);
-    let yoe = (doe - doe / 1_460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let day = doy - (153 * mp + 2) / 5 + 1;
-    let month = if mp < 10 { mp + 3 } else { mp - 9 };
-    let year = yoe + era * 400 + i64::from(month <= 2);
-    format!(
-        "{year:04}-{month:02}-{day:02}T{:02}:{:02}:{:02}Z",
-        rem / 3600,
-        rem % 3600 / 60,
-        rem % 60
-    )
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use std::time::Duration;
-
-    #[test]
-    fn timestamps_are_rfc3339_utc() {
-        let t = SystemTime::UNIX_EPOCH + Duration::from_secs(1_797_138_037);
-        assert_eq!(utc_timestamp(t), "2026-12-13T05:00:37Z");
-        assert_eq!(
-            utc_timestamp(SystemTime::UNIX_EPOCH),
-            "1970-01-01T00:00:00Z"
-        );
-        let leap = SystemTime::UNIX_EPOCH + Duration::from_secs(951_782_400);
-        assert_eq!(utc_timestamp(leap), "2000-02-29T00:00:00Z");
-    }
+/// The manifest of a merge: the sweep's totals and each shard's provenance (host, jobs, wall,
+/// start and end), from the shards' own manifests.
+pub fn merged_manifest(
+    experiment: &Experiment,
+    collection: &Collection,
+    shard_manifests: &[Value],
+) -> Value {
+    let get = |m: &Value, key: &str| m[key].as_f64().unwrap_or(0.0);
+    let start = shard_manifests
+        .iter()
+        .map(|m| get(m, "start_unix"))
+        .fold(f64::INFINITY, f64::min);
+    let end = shard_manifests
+        .iter()
+        .map(|m| get(m, "end_unix"))
+        .fold(f64::NEG_INFINITY, f64::max);
+    let span = if end > start { end - start } else { 0.0 };
+    let computed: u64 = shard_manifests
+        .iter()
+        .map(|m| m["runs_this_invocation"].as_u64().unwrap_or(0))
+        .sum();
+    let jobs: u64 = shard_manifests
+        .iter()
+        .map(|m| m["jobs"].as_u64().unwrap_or(0))
+        .sum();
+    let at = |secs: f64| SystemTime::UNIX_EPOCH + std::time::Duration::from_secs_f64(secs.max(0.0));
+    let provenance: Vec<Value> = shard_manifests
+        .iter()
+        .map(|m| {
+            json!({
+                "shard": m["shard"],
+                "host": m["host"],
+                "jobs": m["jobs"],
+                "start_time": m["start_time"],
+                "end_time": m["end_time"],
+                "wall_seconds": m["wall_seconds"],
+                "runs_this_invocation": m["runs_this_invocation"],
+                "trainings_per_second": m["trainings_per_second"],
+            })
+        })
+        .collect();
+    let timing = Timing {
+        start_time: if start.is_finite() {
+            at(start)
+        } else {
+            SystemTime::now()
+        },
+        end_time: if end.is_finite() {
+            at(end)
+        } else {
+            SystemTime::now()
+        },
+        wall_seconds: span,
+        runs_this_invocation: computed,
+        env_steps_this_invocation: collection.env_steps,
+        jobs: jobs as usize,
+    };
+    let mut value = manifest(
+        experiment,
+        &timing,
+        collection.runs,
+        collection.env_steps,
+        None,
+    );
+    value["merged_by"] = json!({"host": host_name(), "time": utc_timestamp(SystemTime::now())});
+    value["shards"] = Value::Array(provenance);
+    value
 }

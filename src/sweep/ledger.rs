@@ -1,32 +1,41 @@
 //! The ledger: the append-only record of finished runs, one JSON line each, written the moment a
-//! run finishes. It is what `--resume` continues and `merge` collects; a run killed mid-write
-//! leaves at most a partial last line, which is ignored and cut off.
+//! run finishes. It is what `--resume` continues and `merge` collects.
+//!
+//! Every record carries what identifies it — the spec hash, run id, cell id, replicate, seed and
+//! budget — and is checked against the spec's own expansion before it is believed, so results of
+//! another sweep, or of an edited spec, are never mixed in. A run killed mid-write leaves at most
+//! a partial last line, which is ignored and cut off before appending.
 
-use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::{BufRead, BufReader, Seek, Write};
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Error, Result};
+use crate::error::{Diagnostic, Diagnostics, Error, Result};
+use crate::spec::canonical;
 
-use super::experiment::FinishedRun;
+use super::experiment::{Experiment, FinishedRun};
 use super::record::RunRecord;
+use super::shard::Shard;
 
-/// One line of the ledger: a finished run's metrics and its block-mean curves.
+/// One line of the ledger: a finished run's identity, metrics and block sums.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct LedgerEntry {
-    /// The metrics.
+    /// The hash of the spec the run was computed for.
+    pub spec_hash: String,
+    /// The metrics (and the run's identity: run, cell, replicate, seed, episodes).
+    #[serde(flatten)]
     pub record: RunRecord,
-    /// One block-mean curve per curve metric.
-    pub curves: Vec<Vec<f64>>,
+    /// One curve of block sums per curve metric.
+    pub curves: Vec<Vec<u64>>,
 }
 
 impl LedgerEntry {
-    /// The entry of a finished run.
-    pub fn new(run: FinishedRun) -> Self {
+    /// The entry of a finished run of the spec with hash `spec_hash`.
+    pub fn new(spec_hash: &str, run: FinishedRun) -> Self {
         LedgerEntry {
+            spec_hash: spec_hash.to_string(),
             record: run.record,
             curves: run.curves,
         }
@@ -40,26 +49,117 @@ impl LedgerEntry {
     }
 }
 
-/// What a ledger holds: its complete entries, and the byte length up to the last complete line.
-#[derive(Debug, Default)]
-pub struct Ledger {
-    /// Entries by run id.
-    pub entries: BTreeMap<u64, LedgerEntry>,
-    /// Bytes of complete lines.
-    pub complete_len: u64,
+/// What every record of a ledger must agree with: the experiment, and the shard when the ledger
+/// is a shard's.
+#[derive(Debug)]
+pub struct Expectation<'a> {
+    experiment: &'a Experiment,
+    hash: String,
+    shard: Option<Shard>,
 }
 
-/// Reads a ledger line by line; a missing file is an empty ledger.
-pub fn read_ledger(path: &Path) -> Result<Ledger> {
+impl<'a> Expectation<'a> {
+    /// Records of `experiment` (of `shard`, if given).
+    pub fn new(experiment: &'a Experiment, shard: Option<Shard>) -> Self {
+        Expectation {
+            experiment,
+            hash: canonical::hash(experiment.spec()),
+            shard,
+        }
+    }
+
+    /// The problem with `entry`, naming the field that disagrees.
+    fn check(&self, entry: &LedgerEntry) -> Option<String> {
+        let e = self.experiment;
+        let r = &entry.record;
+        if entry.spec_hash != self.hash {
+            return Some(format!(
+                "spec_hash: this run was computed for spec {}, but the directory's spec is {}; it belongs to another sweep",
+                entry.spec_hash, self.hash
+            ));
+        }
+        if r.run_id >= e.n_runs() {
+            return Some(format!(
+                "run_id: {} is outside this sweep's runs 0..{}",
+                r.run_id,
+                e.n_runs()
+            ));
+        }
+        if let Some(s) = self.shard
+            && !s.owns(r.run_id)
+        {
+            return Some(format!(
+                "run_id: run {} does not belong to shard {}/{}",
+                r.run_id, s.k, s.n
+            ));
+        }
+        let (cell, replicate) = e.locate(r.run_id);
+        let seed = e.seeds(cell, replicate).replicate;
+        let spec = e.spec();
+        let checks = [
+            ("cell_id", r.cell_id as u64, cell.id as u64),
+            ("replicate", u64::from(r.replicate), u64::from(replicate)),
+            ("seed", r.seed, seed),
+            ("episodes", u64::from(r.episodes), u64::from(spec.episodes)),
+        ];
+        for (field, found, expected) in checks {
+            if found != expected {
+                return Some(format!(
+                    "{field}: {found}, but run {} of this spec has {field} {expected}",
+                    r.run_id
+                ));
+            }
+        }
+        if r.cartpole.is_some() != spec.task.cartpole().is_some() {
+            return Some("cartpole: the record's metrics are not of this spec's task".into());
+        }
+        let layout = e.curve_layout();
+        let shape_ok = entry.curves.len() == e.curve_metrics().len()
+            && entry
+                .curves
+                .iter()
+                .all(|c| c.len() == layout.blocks as usize);
+        if !shape_ok {
+            return Some(format!(
+                "curves: expected {} curves of {} blocks",
+                e.curve_metrics().len(),
+                layout.blocks
+            ));
+        }
+        None
+    }
+}
+
+/// What a scan of a ledger found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Scan {
+    /// Bytes of complete lines (a partial last line is not counted).
+    pub complete_len: u64,
+    /// Records read.
+    pub records: u64,
+}
+
+/// Reads the ledger at `path` line by line, checking every record against `expect` and handing
+/// each to `visit`; a missing file is an empty ledger. A record that disagrees with the spec, a
+/// corrupt line or a run recorded twice is an error at its line (exit code 2).
+pub fn scan(
+    path: &Path,
+    expect: &Expectation<'_>,
+    mut visit: impl FnMut(LedgerEntry) -> Result<()>,
+) -> Result<Scan> {
     let file = match File::open(path) {
         Ok(f) => f,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Ledger::default()),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Scan::default()),
         Err(e) => return Err(Error::io(format!("reading {}", path.display()), e)),
     };
+    let mut seen = vec![0u64; expect.experiment.n_runs().div_ceil(64) as usize];
     let mut reader = BufReader::new(file);
-    let mut ledger = Ledger::default();
+    let mut scan = Scan::default();
     let mut line = String::new();
     let mut number = 0usize;
+    let at = |number: usize, column: usize, message: String| -> Error {
+        Diagnostics::one(Diagnostic::in_file(path, number, column, message)).into()
+    };
     loop {
         line.clear();
         let n = reader
@@ -70,29 +170,44 @@ pub fn read_ledger(path: &Path) -> Result<Ledger> {
             break;
         }
         number += 1;
-        ledger.complete_len += n as u64;
+        scan.complete_len += n as u64;
         if line.trim().is_empty() {
             continue;
         }
         let entry: LedgerEntry = serde_json::from_str(&line).map_err(|e| {
-            Error::Failed(format!(
-                "{}:{number}:{}: corrupt ledger line: {e}",
-                path.display(),
-                e.column()
-            ))
+            at(
+                number,
+                e.column().max(1),
+                format!("not a ledger record ({e}); the ledger is corrupt"),
+            )
         })?;
-        let id = entry.record.run_id;
-        if let Some(previous) = ledger.entries.get(&id)
-            && previous != &entry
-        {
-            return Err(Error::Failed(format!(
-                "{}:{number}: run {id} appears twice with different results",
-                path.display()
-            )));
+        if let Some(problem) = expect.check(&entry) {
+            return Err(at(number, 1, problem));
         }
-        ledger.entries.insert(id, entry);
+        let id = entry.record.run_id;
+        let (word, bit) = ((id / 64) as usize, 1u64 << (id % 64));
+        if seen[word] & bit != 0 {
+            return Err(at(
+                number,
+                1,
+                format!("run_id: run {id} is recorded twice in this ledger"),
+            ));
+        }
+        seen[word] |= bit;
+        scan.records += 1;
+        visit(entry)?;
     }
-    Ok(ledger)
+    Ok(scan)
+}
+
+/// The run ids a ledger holds, as a bit set over the experiment's runs, and the scan.
+pub fn finished_runs(path: &Path, expect: &Expectation<'_>) -> Result<(Vec<bool>, Scan)> {
+    let mut done = vec![false; expect.experiment.n_runs() as usize];
+    let scan = scan(path, expect, |e| {
+        done[e.record.run_id as usize] = true;
+        Ok(())
+    })?;
+    Ok((done, scan))
 }
 
 /// Appends ledger lines, one `write` call per run, so a finished run is on disk at once.
@@ -134,63 +249,12 @@ impl LedgerWriter {
             Ok(())
         } else {
             // A short write (disk full): never leave a partial record behind a complete one.
+            let end = self.file.stream_position()?;
+            let _ = self.file.set_len(end - written as u64);
             Err(std::io::Error::new(
                 std::io::ErrorKind::WriteZero,
                 format!("wrote {written} of {} bytes", line.len()),
             ))
         }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn entry(run_id: u64) -> LedgerEntry {
-        LedgerEntry {
-            record: RunRecord {
-                run_id,
-                cell_id: 0,
-                replicate: run_id as u32,
-                seed: 7,
-                episodes: 10,
-                e_conv: Some(4),
-                e_find: None,
-                total_steps: 99,
-                cartpole: None,
-            },
-            curves: vec![vec![1.5, 0.1 + 0.2]],
-        }
-    }
-
-    #[test]
-    fn a_partial_last_line_is_ignored_and_cut_before_appending() {
-        let dir = tempfile::tempdir().unwrap();
-        let path = dir.path().join("ledger.jsonl");
-        let whole = entry(0).to_line();
-        let partial = &entry(1).to_line()[..20];
-        std::fs::write(&path, format!("{whole}{partial}")).unwrap();
-        let ledger = read_ledger(&path).unwrap();
-        assert_eq!(ledger.entries.len(), 1);
-        assert_eq!(ledger.complete_len, whole.len() as u64);
-        let mut writer = LedgerWriter::open(&path, ledger.complete_len).unwrap();
-        writer.append(&entry(2).to_line()).unwrap();
-        drop(writer);
-        let again = read_ledger(&path).unwrap();
-        assert_eq!(
-            again.entries.keys().copied().collect::<Vec<_>>(),
-            vec![0, 2]
-        );
-        // Floats survive the round trip exactly.
-        assert_eq!(again.entries[&0], entry(0));
-    }
-
-    #[test]
-    fn a_corrupt_complete_line_is_an_error_with_its_line() {
-        let dir = tempfile::tempdir().unwrap();
-        let path = dir.path().join("ledger.jsonl");
-        std::fs::write(&path, format!("{}not json\n", entry(0).to_line())).unwrap();
-        let err = read_ledger(&path).unwrap_err().to_string();
-        assert!(err.contains("ledger.jsonl:2:"), "{err}");
     }
 }

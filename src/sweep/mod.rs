@@ -6,7 +6,8 @@
 //! * [`record`]: the metrics of one run;
 //! * [`ledger`]: the append-only record of finished runs;
 //! * [`execute()`]: the parallel run of the pending runs;
-//! * [`dir`], [`finalize`], [`outputs`], [`shard`]: the directory and the files a sweep writes.
+//! * [`dir`], [`lock`], [`finalize`], [`outputs`], [`shard`], [`merge`]: the directory, its
+//!   one writer, the files a sweep writes, and its shards.
 
 pub mod cell;
 pub mod curve;
@@ -15,12 +16,14 @@ pub mod execute;
 pub mod experiment;
 pub mod finalize;
 pub mod ledger;
+pub mod lock;
+pub mod merge;
 pub mod outputs;
 pub mod record;
 pub mod shard;
 
 pub use cell::{Cell, expand};
 pub use dir::SweepDir;
-pub use execute::{Executed, Progress, execute};
+pub use execute::{Executed, Progress, StopFlags, execute};
 pub use experiment::{Episode, Experiment, FinishedRun, Replay, World};
 pub use record::{CartPoleRecord, CurveMetric, RunRecord};

@@ -6,11 +6,11 @@ use crate::error::Result;
 use crate::format::{csv_bytes, num, opt};
 use crate::named::Named;
 use crate::spec::Axis;
-use crate::stats::{quantile, t_interval};
 
 use super::cell::Cell;
+use super::curve::BlockHistogram;
 use super::experiment::Experiment;
-use super::ledger::LedgerEntry;
+use super::record::RunRecord;
 
 /// The swept values of a cell as CSV fields, in [`Axis`] order.
 pub fn cell_fields(cell: &Cell) -> Vec<String> {
@@ -40,58 +40,65 @@ const CARTPOLE_COLUMNS: [&str; 5] = [
     "final_longest_upright",
 ];
 
-/// The bytes of `runs.csv` for `entries` (any order; written sorted by run id).
-pub fn runs_csv(experiment: &Experiment, entries: &[&LedgerEntry]) -> Result<Vec<u8>> {
-    let cartpole = experiment.spec().task.cartpole().is_some();
+/// The header of `runs.csv`.
+pub fn runs_header(experiment: &Experiment) -> Vec<&'static str> {
     let mut header: Vec<&str> = vec!["run_id", "cell_id", "task"];
     header.extend(axis_columns());
     header.extend(RUN_COLUMNS);
-    if cartpole {
+    if experiment.spec().task.cartpole().is_some() {
         header.extend(CARTPOLE_COLUMNS);
     }
-    let mut sorted: Vec<&LedgerEntry> = entries.to_vec();
-    sorted.sort_by_key(|e| e.record.run_id);
-    let task = experiment.spec().task.name();
-    let rows = sorted.into_iter().map(|e| {
-        let r = &e.record;
-        let mut row = vec![
-            r.run_id.to_string(),
-            r.cell_id.to_string(),
-            task.to_string(),
-        ];
-        row.extend(cell_fields(&experiment.cells()[r.cell_id]));
-        row.extend([
-            r.replicate.to_string(),
-            r.seed.to_string(),
-            r.episodes.to_string(),
-            u8::from(r.e_conv.is_some()).to_string(),
-            opt(r.e_conv),
-            opt(r.e_find),
-            r.total_steps.to_string(),
-        ]);
-        if let Some(c) = &r.cartpole {
-            row.extend([
-                opt(c.recovery_2deg),
-                opt(c.recovery_5deg),
-                u8::from(c.perturbation_failed).to_string(),
-                c.final_steps_upright.to_string(),
-                c.final_longest_upright.to_string(),
-            ]);
-        }
-        row
-    });
-    csv_bytes(&header, rows)
+    header
 }
 
-/// The bytes of `curves.csv`: per cell, metric and episode block, the distribution over runs of
-/// the runs' block means (n, mean with its 95% t-interval, median and quartiles, type 7).
-pub fn curves_csv(experiment: &Experiment, entries: &[&LedgerEntry]) -> Result<Vec<u8>> {
+/// One row of `runs.csv`.
+pub fn run_row(experiment: &Experiment, r: &RunRecord) -> Vec<String> {
+    let task = experiment.spec().task.name();
+    let mut row = vec![
+        r.run_id.to_string(),
+        r.cell_id.to_string(),
+        task.to_string(),
+    ];
+    row.extend(cell_fields(&experiment.cells()[r.cell_id]));
+    row.extend([
+        r.replicate.to_string(),
+        r.seed.to_string(),
+        r.episodes.to_string(),
+        u8::from(r.e_conv.is_some()).to_string(),
+        opt(r.e_conv),
+        opt(r.e_find),
+        r.total_steps.to_string(),
+    ]);
+    if let Some(c) = &r.cartpole {
+        row.extend([
+            opt(c.recovery_2deg),
+            opt(c.recovery_5deg),
+            u8::from(c.perturbation_failed).to_string(),
+            c.final_steps_upright.to_string(),
+            c.final_longest_upright.to_string(),
+        ]);
+    }
+    row
+}
+
+/// The bytes of `runs.csv` for `records`, which must come in run-id order.
+pub fn runs_csv<'r>(
+    experiment: &Experiment,
+    records: impl IntoIterator<Item = &'r RunRecord>,
+) -> Result<Vec<u8>> {
+    let rows = records.into_iter().map(|r| run_row(experiment, r));
+    csv_bytes(&runs_header(experiment), rows)
+}
+
+/// The confidence level of the learning-curve bands in `curves.csv`.
+pub const CURVE_CONFIDENCE: f64 = 0.95;
+
+/// The bytes of `curves.csv` from the per-(cell, metric, block) histograms of block sums
+/// (indexed `(cell × metrics + metric) × blocks + block`): per block, the distribution over runs
+/// of the runs' block means — n, mean with its 95% t-interval, median and quartiles (type 7).
+pub fn curves_csv(experiment: &Experiment, histograms: &[BlockHistogram]) -> Result<Vec<u8>> {
     let layout = experiment.curve_layout();
     let metrics = experiment.curve_metrics();
-    let mut by_cell: Vec<Vec<&LedgerEntry>> = vec![Vec::new(); experiment.cells().len()];
-    for e in entries {
-        by_cell[e.record.cell_id].push(e);
-    }
     let mut header: Vec<&str> = vec!["cell_id"];
     header.extend(axis_columns());
     header.extend([
@@ -108,19 +115,13 @@ pub fn curves_csv(experiment: &Experiment, entries: &[&LedgerEntry]) -> Result<V
         "q3",
     ]);
     let mut rows = Vec::new();
-    for (cell, runs) in experiment.cells().iter().zip(by_cell.iter_mut()) {
-        runs.sort_by_key(|e| e.record.run_id);
+    for cell in experiment.cells() {
         for (m, metric) in metrics.iter().enumerate() {
             for b in 0..layout.blocks {
-                let mut values: Vec<f64> = runs
-                    .iter()
-                    .filter_map(|e| e.curves.get(m).and_then(|c| c.get(b as usize)).copied())
-                    .collect();
-                if values.is_empty() {
+                let index = (cell.id * metrics.len() + m) * layout.blocks as usize + b as usize;
+                let Some(s) = histograms[index].summary(layout.len_of(b), CURVE_CONFIDENCE) else {
                     continue;
-                }
-                let est = t_interval(&values, 0.95);
-                values.sort_by(f64::total_cmp);
+                };
                 let (first, last) = layout.episodes_of(b);
                 let mut row = vec![cell.id.to_string()];
                 row.extend(cell_fields(cell));
@@ -129,13 +130,13 @@ pub fn curves_csv(experiment: &Experiment, entries: &[&LedgerEntry]) -> Result<V
                     b.to_string(),
                     first.to_string(),
                     last.to_string(),
-                    values.len().to_string(),
-                    num(est.point_estimate),
-                    num(est.confidence_interval.lower_bound),
-                    num(est.confidence_interval.upper_bound),
-                    num(quantile(&values, 0.5)),
-                    num(quantile(&values, 0.25)),
-                    num(quantile(&values, 0.75)),
+                    s.n.to_string(),
+                    num(s.mean),
+                    num(s.mean_lo),
+                    num(s.mean_hi),
+                    num(s.median),
+                    num(s.q1),
+                    num(s.q3),
                 ]);
                 rows.push(row);
             }
@@ -144,12 +145,14 @@ pub fn curves_csv(experiment: &Experiment, entries: &[&LedgerEntry]) -> Result<V
     csv_bytes(&header, rows)
 }
 
-/// The bytes of `curves_runs.csv` (`--save-curves`): every run's block means in long format.
-pub fn curves_runs_csv(experiment: &Experiment, entries: &[&LedgerEntry]) -> Result<Vec<u8>> {
+/// The bytes of `curves_runs.csv` (`--save-curves`): every run's block means in long format;
+/// `runs` are (run record, block sums per metric) in run-id order.
+pub fn curves_runs_csv(
+    experiment: &Experiment,
+    runs: &[(RunRecord, Vec<Vec<u64>>)],
+) -> Result<Vec<u8>> {
     let layout = experiment.curve_layout();
     let metrics = experiment.curve_metrics();
-    let mut sorted: Vec<&LedgerEntry> = entries.to_vec();
-    sorted.sort_by_key(|e| e.record.run_id);
     let header = [
         "run_id",
         "cell_id",
@@ -161,19 +164,20 @@ pub fn curves_runs_csv(experiment: &Experiment, entries: &[&LedgerEntry]) -> Res
         "value",
     ];
     let mut rows = Vec::new();
-    for e in sorted {
+    for (record, curves) in runs {
         for (m, metric) in metrics.iter().enumerate() {
-            for (b, v) in e.curves.get(m).into_iter().flatten().enumerate() {
-                let (first, last) = layout.episodes_of(b as u32);
+            for (b, &sum) in curves.get(m).into_iter().flatten().enumerate() {
+                let b = b as u32;
+                let (first, last) = layout.episodes_of(b);
                 rows.push(vec![
-                    e.record.run_id.to_string(),
-                    e.record.cell_id.to_string(),
-                    e.record.replicate.to_string(),
+                    record.run_id.to_string(),
+                    record.cell_id.to_string(),
+                    record.replicate.to_string(),
                     metric.name().to_string(),
                     b.to_string(),
                     first.to_string(),
                     last.to_string(),
-                    num(*v),
+                    num(sum as f64 / f64::from(layout.len_of(b))),
                 ]);
             }
         }

@@ -1,22 +1,11 @@
 //! Shards: `--shard K/N` runs the runs whose id ≡ K (mod N) — a deterministic, balanced subset —
-//! into `shards/` of a shared output directory; [`merge`] checks the set and writes the same
-//! `runs.csv` an unsharded run writes.
-
-use std::collections::BTreeMap;
-use std::path::PathBuf;
+//! into `shards/` of a shared output directory; [`merge`](super::merge) checks the set and
+//! writes the same files an unsharded run writes.
 
 use crate::error::{Error, Result};
-use crate::files::write_atomic;
-use crate::spec::canonical;
-
-use super::dir::SweepDir;
-use super::experiment::Experiment;
-use super::finalize::{Timing, finalize, manifest_json};
-use super::ledger::{LedgerEntry, read_ledger};
-use super::outputs::runs_csv;
 
 /// One shard of a sweep.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
 pub struct Shard {
     /// This shard's index, 0 ≤ k < n.
     pub k: u64,
@@ -24,30 +13,70 @@ pub struct Shard {
     pub n: u64,
 }
 
+/// The environment variables a job array gives each task its index in: SLURM's, then a
+/// Kubernetes indexed job's.
+pub const TASK_INDEX_VARIABLES: [&str; 2] = ["SLURM_ARRAY_TASK_ID", "JOB_COMPLETION_INDEX"];
+
 impl Shard {
-    /// Parses `K/N`.
-    pub fn parse(text: &str) -> Result<Shard> {
-        let bad = |why: &str| {
+    /// Parses `K/N`, or `auto/N` with K from the job array's task index (plus `offset`, for
+    /// sweeps split over several arrays). N is always given: a resubmitted single task sees an
+    /// array of one.
+    pub fn parse(text: &str, offset: u64) -> Result<Shard> {
+        let bad = |why: String| {
             Error::Input(format!(
-                "--shard {text:?}: {why} (expected K/N with 0 <= K < N, e.g. 0/4)"
+                "--shard {text:?}: {why} (expected K/N with 0 <= K < N, e.g. 0/4, or auto/N in a job array)"
             ))
         };
-        let (k, n) = text.split_once('/').ok_or_else(|| bad("no '/'"))?;
-        let k: u64 = k
-            .trim()
-            .parse()
-            .map_err(|_| bad("K is not a non-negative integer"))?;
+        let (k, n) = text.split_once('/').ok_or_else(|| bad("no '/'".into()))?;
         let n: u64 = n
             .trim()
             .parse()
-            .map_err(|_| bad("N is not a positive integer"))?;
+            .map_err(|_| bad("N is not a positive integer".into()))?;
+        let k: u64 = if k.trim() == "auto" {
+            let (var, value) = TASK_INDEX_VARIABLES
+                .iter()
+                .find_map(|v| std::env::var(v).ok().map(|x| (*v, x)))
+                .ok_or_else(|| {
+                    bad(format!(
+                        "K = auto needs a job array's task index in {}",
+                        TASK_INDEX_VARIABLES.join(" or ")
+                    ))
+                })?;
+            let index: u64 = value
+                .trim()
+                .parse()
+                .map_err(|_| bad(format!("{var}={value:?} is not a task index")))?;
+            index + offset
+        } else {
+            k.trim()
+                .parse::<u64>()
+                .map_err(|_| bad("K is not a non-negative integer".into()))?
+                + offset
+        };
         if n == 0 {
-            return Err(bad("N must be at least 1"));
+            return Err(bad("N must be at least 1".into()));
         }
         if k >= n {
-            return Err(bad("K must be less than N"));
+            return Err(bad(format!("K = {k} must be less than N")));
         }
         Ok(Shard { k, n })
+    }
+
+    /// The shard of a file stem `shard-K-of-N`.
+    pub fn from_stem(stem: &str) -> Option<Shard> {
+        let (k, n) = stem.strip_prefix("shard-")?.split_once("-of-")?;
+        let (k, n) = (k.parse().ok()?, n.parse().ok()?);
+        (k < n).then_some(Shard { k, n })
+    }
+
+    /// Whether `name` (in `shards/`) is a shard's file.
+    pub fn owns_file_name(name: &str) -> bool {
+        ["jsonl", "csv", "json", "lock"].iter().any(|ext| {
+            name.strip_suffix(ext)
+                .and_then(|s| s.strip_suffix('.'))
+                .and_then(Shard::from_stem)
+                .is_some()
+        })
     }
 
     /// Whether run `run_id` belongs to this shard.
@@ -55,176 +84,15 @@ impl Shard {
         run_id % self.n == self.k
     }
 
-    fn stem(&self) -> String {
-        format!("shard-{}-of-{}", self.k, self.n)
+    /// Number of runs of this shard in a sweep of `total` runs.
+    pub fn size(&self, total: u64) -> u64 {
+        total / self.n + u64::from(self.k < total % self.n)
     }
 
-    /// The shard's append-only ledger.
-    pub fn ledger_path(&self, dir: &SweepDir) -> PathBuf {
-        dir.shards_dir().join(format!("{}.jsonl", self.stem()))
+    /// The file name of this shard's file with extension `ext` (in `shards/`).
+    pub fn file_name(&self, ext: &str) -> String {
+        format!("shard-{}-of-{}.{ext}", self.k, self.n)
     }
-
-    /// The shard's rows of runs.csv, written when it completes.
-    pub fn csv_path(&self, dir: &SweepDir) -> PathBuf {
-        dir.shards_dir().join(format!("{}.csv", self.stem()))
-    }
-
-    /// The shard's manifest, written when it completes.
-    pub fn manifest_path(&self, dir: &SweepDir) -> PathBuf {
-        dir.shards_dir().join(format!("{}.json", self.stem()))
-    }
-
-    /// Removes this shard's files (`--force`).
-    pub fn remove_files(&self, dir: &SweepDir) -> Result<()> {
-        for p in [
-            self.ledger_path(dir),
-            self.csv_path(dir),
-            self.manifest_path(dir),
-        ] {
-            if let Err(e) = std::fs::remove_file(&p)
-                && e.kind() != std::io::ErrorKind::NotFound
-            {
-                return Err(Error::io(format!("removing {}", p.display()), e));
-            }
-        }
-        Ok(())
-    }
-
-    /// Writes the completed shard's CSV and manifest.
-    pub fn finish(&self, dir: &SweepDir, experiment: &Experiment, timing: &Timing) -> Result<()> {
-        let entries = read_ledger(&self.ledger_path(dir))?.entries;
-        let mine: Vec<&LedgerEntry> = entries.values().collect();
-        write_atomic(&self.csv_path(dir), &runs_csv(experiment, &mine)?)?;
-        let steps = mine.iter().map(|e| e.record.total_steps).sum();
-        let manifest = manifest_json(
-            experiment,
-            timing,
-            mine.len() as u64,
-            steps,
-            Some((self.k, self.n)),
-        );
-        write_atomic(&self.manifest_path(dir), manifest.as_bytes())
-    }
-}
-
-/// What [`merge`] did.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Merged {
-    /// Shards merged.
-    pub shards: u64,
-    /// Runs written.
-    pub runs: u64,
-}
-
-/// Checks the completed shards of `dir` and writes its runs.csv, curves.csv and manifest.json.
-pub fn merge(dir: &SweepDir) -> Result<Merged> {
-    let experiment = dir.recorded_experiment()?;
-    let hash = canonical::hash(experiment.spec());
-    let shards_dir = dir.shards_dir();
-    let listing = std::fs::read_dir(&shards_dir)
-        .map_err(|e| Error::Input(format!("{}: cannot list shards: {e}", shards_dir.display())))?;
-    let mut found: BTreeMap<u64, Vec<Shard>> = BTreeMap::new();
-    for entry in listing {
-        let entry = entry.map_err(|e| Error::io(format!("listing {}", shards_dir.display()), e))?;
-        let name = entry.file_name().to_string_lossy().to_string();
-        let Some(stem) = name
-            .strip_prefix("shard-")
-            .and_then(|s| s.strip_suffix(".json"))
-        else {
-            continue;
-        };
-        let Some((k, n)) = stem.split_once("-of-") else {
-            continue;
-        };
-        let (Ok(k), Ok(n)) = (k.parse::<u64>(), n.parse::<u64>()) else {
-            continue;
-        };
-        let manifest: serde_json::Value = serde_json::from_str(
-            &std::fs::read_to_string(entry.path())
-                .map_err(|e| Error::io(format!("reading {}", entry.path().display()), e))?,
-        )
-        .map_err(|e| {
-            Error::Input(format!(
-                "{}: not a shard manifest: {e}",
-                entry.path().display()
-            ))
-        })?;
-        if manifest["spec_hash"].as_str() != Some(hash.as_str()) {
-            return Err(Error::Input(format!(
-                "{}: this shard was run from a different spec (hash {} vs {hash} in spec.toml)",
-                entry.path().display(),
-                manifest["spec_hash"]
-            )));
-        }
-        found.entry(n).or_default().push(Shard { k, n });
-    }
-    if found.is_empty() {
-        return Err(Error::Input(format!(
-            "{}: no completed shards (shard-K-of-N.json) found",
-            shards_dir.display()
-        )));
-    }
-    if found.len() > 1 {
-        let splits: Vec<String> = found.keys().map(|n| format!("{n}")).collect();
-        return Err(Error::Input(format!(
-            "{}: shards of different splits are mixed (N = {}); merge needs one split",
-            shards_dir.display(),
-            splits.join(", ")
-        )));
-    }
-    let (&n, shards) = found.iter().next().expect("one split");
-    let missing: Vec<String> = (0..n)
-        .filter(|k| !shards.iter().any(|s| s.k == *k))
-        .map(|k| k.to_string())
-        .collect();
-    if !missing.is_empty() {
-        return Err(Error::Input(format!(
-            "{}: shards {} of {n} are missing or unfinished; run them with --shard K/{n}",
-            shards_dir.display(),
-            missing.join(", ")
-        )));
-    }
-    let mut all: BTreeMap<u64, LedgerEntry> = BTreeMap::new();
-    for shard in shards {
-        let ledger = read_ledger(&shard.ledger_path(dir))?;
-        for (id, entry) in ledger.entries {
-            if !shard.owns(id) || id >= experiment.n_runs() {
-                return Err(Error::Input(format!(
-                    "{}: run {id} does not belong to shard {}/{n}",
-                    shard.ledger_path(dir).display(),
-                    shard.k
-                )));
-            }
-            if all.insert(id, entry).is_some() {
-                return Err(Error::Input(format!("run {id} appears in two shards")));
-            }
-        }
-    }
-    let total = experiment.n_runs();
-    if all.len() as u64 != total {
-        let missing = (0..total).find(|id| !all.contains_key(id)).unwrap_or(0);
-        return Err(Error::Input(format!(
-            "{}: {} of {total} runs are present (first missing: run {missing}, shard {}/{n}); resume that shard with --resume",
-            dir.root().display(),
-            all.len(),
-            missing % n
-        )));
-    }
-    let now = std::time::SystemTime::now();
-    let timing = Timing {
-        start_time: now,
-        end_time: now,
-        wall_seconds: 0.0,
-        runs_this_invocation: 0,
-        env_steps_this_invocation: 0,
-        jobs: 0,
-    };
-    let entries: Vec<&LedgerEntry> = all.values().collect();
-    finalize(dir, &experiment, &entries, &timing, false)?;
-    Ok(Merged {
-        shards: n,
-        runs: total,
-    })
 }
 
 #[cfg(test)]
@@ -233,18 +101,31 @@ mod tests {
 
     #[test]
     fn shard_spec_is_parsed_and_checked() {
-        assert_eq!(Shard::parse("2/8").unwrap(), Shard { k: 2, n: 8 });
-        assert!(Shard::parse("8/8").is_err());
-        assert!(Shard::parse("1").is_err());
-        assert!(Shard::parse("a/3").is_err());
-        assert!(Shard::parse("0/0").is_err());
+        assert_eq!(Shard::parse("2/8", 0).unwrap(), Shard { k: 2, n: 8 });
+        assert_eq!(Shard::parse("2/8", 3).unwrap(), Shard { k: 5, n: 8 });
+        assert!(Shard::parse("8/8", 0).is_err());
+        assert!(Shard::parse("1", 0).is_err());
+        assert!(Shard::parse("a/3", 0).is_err());
+        assert!(Shard::parse("0/0", 0).is_err());
     }
 
     #[test]
-    fn shards_partition_the_runs() {
+    fn shards_partition_the_runs_and_know_their_size() {
         let shards: Vec<Shard> = (0..3).map(|k| Shard { k, n: 3 }).collect();
         for id in 0..100 {
             assert_eq!(shards.iter().filter(|s| s.owns(id)).count(), 1);
         }
+        for s in &shards {
+            assert_eq!(s.size(100), (0..100).filter(|&i| s.owns(i)).count() as u64);
+        }
+    }
+
+    #[test]
+    fn shard_file_names_are_recognised() {
+        assert!(Shard::owns_file_name("shard-2-of-8.jsonl"));
+        assert!(Shard::owns_file_name("shard-2-of-8.lock"));
+        assert!(!Shard::owns_file_name("README"));
+        assert!(!Shard::owns_file_name("shard-9-of-8.csv"));
+        assert_eq!(Shard::from_stem("shard-3-of-4"), Some(Shard { k: 3, n: 4 }));
     }
 }
