@@ -90,7 +90,9 @@ fn three_shards_merged_equal_the_unsharded_run() {
         .args(["--shard", "1/3"])
         .assert()
         .success()
-        .stderr(predicate::str::contains("shard 1/3").and(predicate::str::contains("already complete")));
+        .stderr(
+            predicate::str::contains("shard 1/3").and(predicate::str::contains("already complete")),
+        );
     assert_eq!(before, read(&sharded.join("shards/shard-1-of-3.jsonl")));
     srl().arg("merge").arg(&sharded).assert().success();
     for f in ["runs.csv", "curves.csv"] {
