@@ -63,6 +63,7 @@ fn gridworld(c: &mut Criterion) {
             max_steps: 10_000,
             eval_max_steps: 200,
             bootstrap: Bootstrap::AdviceConsistent,
+            advice_episodes: None,
         };
         let key = stable_key(name);
         group.bench_function(name, |b| {
@@ -96,9 +97,13 @@ fn cartpole(c: &mut Criterion) {
             agent: AgentParams::CARTPOLE,
             supervisor,
             supervisor_fraction: 1.0,
+            lq,
             episodes: 2_000,
             max_steps: 1_000,
             eval_every: 100,
+            eval_starts: 10,
+            advice_episodes: None,
+            start_theta_dot: 0.0,
         };
         let key = stable_key(name);
         group.bench_function(name, |b| {

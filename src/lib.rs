@@ -45,6 +45,7 @@
 //!     max_steps: 10_000,
 //!     eval_max_steps: 200,
 //!     bootstrap: Bootstrap::AdviceConsistent,
+//!     advice_episodes: None,
 //! };
 //! let outcome = training.run(&RunSeeds::derive(1, 0, stable_key("example")), |_| {});
 //! assert!(outcome.e_find.is_some());

@@ -236,18 +236,28 @@ fn train_prints_episodes_then_metrics_and_is_deterministic() {
             .assert()
             .success()
             .get_output()
-            .stdout
             .clone()
     };
     let a = run();
-    assert_eq!(a, run());
-    let text = String::from_utf8(a).unwrap();
-    let lines: Vec<&str> = text.lines().collect();
-    assert_eq!(lines[1], "episode,steps,return,eval_length");
-    assert!(lines[2].starts_with("1,"));
-    assert!(lines.iter().any(|l| l.starts_with("80,")));
-    assert!(text.contains("# optimal_length: 22"));
-    assert!(text.contains("# e_conv: "));
+    assert_eq!(a.stdout, run().stdout);
+    let text = String::from_utf8(a.stdout).unwrap();
+    // Standard output is the table alone: a CSV reader takes it as it is.
+    let mut reader = csv::Reader::from_reader(text.as_bytes());
+    assert_eq!(
+        reader.headers().unwrap(),
+        vec!["episode", "steps", "return", "eval_length"]
+    );
+    let rows: Vec<csv::StringRecord> = reader.records().map(Result::unwrap).collect();
+    assert_eq!(rows.len(), 80);
+    assert_eq!((&rows[0][0], &rows[79][0]), ("1", "80"));
+    // What the run was and found goes to standard error.
+    let stderr = String::from_utf8(a.stderr).unwrap();
+    assert!(
+        stderr.starts_with("# srl train: task gridworld"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("# optimal_length: 22"));
+    assert!(stderr.contains("# e_conv: "));
 }
 
 #[test]
@@ -295,8 +305,13 @@ fn train_cartpole_reports_recovery() {
         ])
         .assert()
         .success()
-        .stdout(predicate::str::contains("# recovery_2deg: "))
-        .stdout(predicate::str::contains("# perturbation_failed: "));
+        .stdout(predicate::str::starts_with(
+            "episode,steps,return,steps_upright,longest_upright,eval_score\n",
+        ))
+        .stderr(predicate::str::contains("# recovery_2deg: "))
+        .stderr(predicate::str::contains("# catch_steps: "))
+        .stderr(predicate::str::contains("# tolerance_pos: "))
+        .stderr(predicate::str::contains("# impulse_failed: "));
 }
 
 #[test]
@@ -328,7 +343,7 @@ fn train_reproduces_a_sweep_run_exactly() {
         .unwrap()
         .split(',')
         .collect();
-    assert_eq!((row[1], row[6], row[8]), ("1", "1", "7"));
+    assert_eq!((row[1], row[6], row[9]), ("1", "1", "7"));
     let text = String::from_utf8(
         srl()
             .args([
@@ -345,13 +360,14 @@ fn train_reproduces_a_sweep_run_exactly() {
             .assert()
             .success()
             .get_output()
-            .stdout
+            .stderr
             .clone(),
     )
     .unwrap();
-    assert!(text.contains(&format!("# e_conv: {}\n", row[12])), "{text}");
-    assert!(text.contains(&format!("# e_find: {}\n", row[13])));
-    assert!(text.contains(&format!("# total_steps: {}\n", row[14])));
+    // runs.csv: ..., waypoints, replicate, seed, episodes, converged, e_conv, e_find, total_steps
+    assert!(text.contains(&format!("# e_conv: {}\n", row[13])), "{text}");
+    assert!(text.contains(&format!("# e_find: {}\n", row[14])));
+    assert!(text.contains(&format!("# total_steps: {}\n", row[15])));
 }
 
 #[test]

@@ -17,6 +17,7 @@ fn training<'a>(world: &'a GridWorld, advice: &'a [u8], f: f64) -> GridTraining<
         max_steps: 10_000,
         eval_max_steps: 200,
         bootstrap: Bootstrap::AdviceConsistent,
+        advice_episodes: None,
     }
 }
 

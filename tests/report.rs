@@ -204,7 +204,10 @@ fn cartpole_reports_have_the_impulse_figures() {
         .success();
     for f in [
         "impulse_theta.svg",
-        "impulse_force.svg",
+        "impulse_x.svg",
+        "distribution_catch_steps.svg",
+        "distribution_tolerance_pos.svg",
+        "learning_curve_eval_score_cell1.svg",
         "learning_curve_steps_upright_cell1.svg",
         "learning_curve_longest_upright_cell1.svg",
     ] {
@@ -212,15 +215,25 @@ fn cartpole_reports_have_the_impulse_figures() {
     }
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
     // The clamped LQ's recovery is the reference 73 / 52 steps.
-    assert!(
-        md.contains("| LQ clamped to ±10 N | 250 (\"limited\" LQ) | 73 | 52 |"),
-        "{md}"
-    );
+    let clamped = md
+        .lines()
+        .find(|l| l.starts_with("| LQ clamped to ±10 N | 250 (\"limited\" LQ) |"))
+        .unwrap_or_else(|| panic!("no clamped LQ row in {md}"));
+    assert!(clamped.ends_with("| 73 | 52 |"), "{clamped}");
+    // Its battery: SPEC §3 measures a tolerance of 110°/s for the clamped LQ.
+    let battery = md
+        .lines()
+        .rfind(|l| l.starts_with("| LQ clamped to ±10 N |"))
+        .unwrap();
+    assert!(battery.contains("| 110 | 110 |"), "{battery}");
     let runs = std::fs::read_to_string(out.join("runs.csv")).unwrap();
     assert!(
         runs.lines()
             .next()
             .unwrap()
-            .contains("recovery_2deg,recovery_5deg,perturbation_failed")
+            .contains("auc,final_score,balance_steps,impulse_failed,catch_steps,recovery_2deg,recovery_5deg,tolerance_pos,tolerance_neg")
     );
+    let impulse = std::fs::read_to_string(out.join("impulse.csv")).unwrap();
+    // Two cells, 501 states each.
+    assert_eq!(impulse.lines().count(), 1 + 2 * 501);
 }

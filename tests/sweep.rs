@@ -46,7 +46,7 @@ fn jobs_1_and_jobs_2_give_identical_runs_and_curves() {
         );
     }
     let runs = String::from_utf8(read(&dir.path().join("j1/runs.csv"))).unwrap();
-    assert!(runs.starts_with("run_id,cell_id,task,epsilon,alpha,gamma,supervisor_fraction,waypoints,replicate,seed,episodes,converged,e_conv,e_find,total_steps\n"));
+    assert!(runs.starts_with("run_id,cell_id,task,epsilon,alpha,gamma,supervisor_fraction,advice_episodes,waypoints,replicate,seed,episodes,converged,e_conv,e_find,total_steps\n"));
     assert_eq!(runs.lines().count(), 41);
     // Sorted by run id.
     let ids: Vec<u64> = runs
@@ -493,7 +493,8 @@ fn save_curves_writes_every_runs_curve_in_long_format() {
     assert_eq!(first.len(), 20);
     let curves = String::from_utf8(read(&out.join("curves.csv"))).unwrap();
     let row = curves.lines().nth(1).unwrap();
-    let mean: f64 = row.split(',').nth(11).unwrap().parse().unwrap();
+    // cell_id, 6 axis columns, metric, block, episode_first, episode_last, n, mean
+    let mean: f64 = row.split(',').nth(12).unwrap().parse().unwrap();
     assert!((mean - first.iter().sum::<f64>() / 20.0).abs() < 1e-9);
 }
 

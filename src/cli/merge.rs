@@ -18,6 +18,9 @@ pub struct MergeArgs {
     /// while a requeued task finishes).
     #[arg(long, value_name = "SECONDS", default_value_t = 0)]
     pub wait: u64,
+    /// Write runs.csv, curves.csv and manifest.json only; `srl-sweep report DIR` later.
+    #[arg(long)]
+    pub no_report: bool,
 }
 
 /// `srl-sweep merge`.
@@ -38,6 +41,9 @@ pub fn merge(args: &MergeArgs) -> Result<()> {
                 merged.runs,
                 dir.file("runs.csv").display()
             );
+            if args.no_report {
+                return Ok(());
+            }
             super::report::write_report(&dir, false, None, &signals)
         }
         Err(shard::Unfinished(status)) => Err(Error::Input(format!(

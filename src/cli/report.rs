@@ -55,6 +55,7 @@ pub fn write_report(
             &inputs.experiment,
             &inputs.runs,
             &inputs.curves,
+            &inputs.impulse,
             &signals.flags.stop,
         )
         .ok_or_else(|| {

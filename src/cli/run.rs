@@ -57,6 +57,10 @@ pub struct RunArgs {
     /// Also write every run's learning curve (curves_runs.csv, long format).
     #[arg(long)]
     pub save_curves: bool,
+    /// Skip the report (runs.csv, curves.csv and manifest.json only; `srl-sweep report DIR`
+    /// writes it later).
+    #[arg(long)]
+    pub no_report: bool,
 }
 
 /// The overrides of `--set`.
@@ -296,7 +300,9 @@ pub fn run(args: &RunArgs) -> Result<()> {
                 None,
             );
             finalize(&dir, &experiment, collection, &m)?;
-            super::report::write_report(&dir, args.quiet, Some(jobs), &signals)?;
+            if !args.no_report {
+                super::report::write_report(&dir, args.quiet, Some(jobs), &signals)?;
+            }
             if !args.quiet {
                 eprintln!(
                     "{} runs ({} now) in {:.2} s wall with {jobs} jobs; results in {}",

@@ -108,22 +108,26 @@ pub fn train(args: &TrainArgs) -> Result<()> {
         .expect("an experiment has a cell")
         .clone();
     let spec = experiment.spec();
-    let mut out = std::io::BufWriter::new(std::io::stdout().lock());
-    let io = |e| Error::io("writing to stdout", e);
-    writeln!(
-        out,
+    // The table alone goes to standard output (any CSV reader takes it as it is); what the run
+    // was and what it found go to standard error.
+    eprintln!(
         "# srl train: task {}, {}, seed {}, replicate {}",
         spec.task.name(),
         cell.label(),
         spec.seed,
         args.replicate
-    )
-    .map_err(io)?;
+    );
+    let mut out = std::io::BufWriter::new(std::io::stdout().lock());
+    let io = |e| Error::io("writing to stdout", e);
     let grid = experiment.grid_training(&cell).is_some();
     if grid {
         writeln!(out, "episode,steps,return,eval_length").map_err(io)?;
     } else {
-        writeln!(out, "episode,steps,return,steps_upright,longest_upright,eval_steps_upright,eval_longest_upright").map_err(io)?;
+        writeln!(
+            out,
+            "episode,steps,return,steps_upright,longest_upright,eval_score"
+        )
+        .map_err(io)?;
     }
     let mut failed = Ok(());
     let replay = experiment.replay(&cell, args.replicate, |episode| {
@@ -141,35 +145,46 @@ pub fn train(args: &TrainArgs) -> Result<()> {
             }
             Episode::CartPole(e) => {
                 let t = &e.training;
-                let (a, b) = e.evaluation.map_or((String::new(), String::new()), |v| {
-                    (v.steps_upright.to_string(), v.longest_upright.to_string())
-                });
+                let score = e
+                    .evaluation
+                    .map_or(String::new(), |v| format!("{:?}", v.score()));
                 writeln!(
                     out,
-                    "{},{},{},{},{},{a},{b}",
+                    "{},{},{},{},{},{score}",
                     e.episode, t.steps, t.episode_return, t.steps_upright, t.longest_upright
                 )
             }
         };
     });
     failed.map_err(io)?;
+    out.flush().map_err(io)?;
     let r = &replay.record;
+    let show = |v: Option<u32>| v.map_or("censored".to_string(), |n| n.to_string());
     if let Some(training) = experiment.grid_training(&cell) {
-        let show =
-            |v: Option<u32>| v.map_or(format!("censored (> {})", spec.episodes), |n| n.to_string());
-        writeln!(out, "# optimal_length: {}", training.world.optimal_length()).map_err(io)?;
-        writeln!(out, "# e_find: {}", show(r.e_find)).map_err(io)?;
-        writeln!(out, "# e_conv: {}", show(r.e_conv)).map_err(io)?;
-        writeln!(out, "# total_steps: {}", r.total_steps).map_err(io)?;
+        eprintln!("# optimal_length: {}", training.world.optimal_length());
+        eprintln!("# e_find: {}", show(r.e_find));
+        eprintln!("# e_conv: {}", show(r.e_conv));
+        eprintln!("# total_steps: {}", r.total_steps);
     } else if let Some(c) = &r.cartpole {
-        let show = |v: Option<u32>| v.map_or("censored".to_string(), |n| n.to_string());
-        writeln!(out, "# e_conv: {}", show(r.e_conv)).map_err(io)?;
-        writeln!(out, "# e_find: {}", show(r.e_find)).map_err(io)?;
-        writeln!(out, "# total_steps: {}", r.total_steps).map_err(io)?;
         let never = |v: Option<u32>| v.map_or("never".to_string(), |n| n.to_string());
-        writeln!(out, "# recovery_2deg: {}", never(c.recovery_2deg)).map_err(io)?;
-        writeln!(out, "# recovery_5deg: {}", never(c.recovery_5deg)).map_err(io)?;
-        writeln!(out, "# perturbation_failed: {}", c.perturbation_failed).map_err(io)?;
+        eprintln!("# e_find: {}", show(r.e_find));
+        eprintln!("# e_conv: {}", show(r.e_conv));
+        eprintln!("# auc: {}", c.auc);
+        eprintln!("# final_score: {}", c.final_score);
+        eprintln!("# total_steps: {}", r.total_steps);
+        eprintln!("# balance_steps: {}", c.balance_steps);
+        eprintln!("# impulse_failed: {}", c.impulse_failed);
+        eprintln!("# catch_steps: {}", never(c.catch_steps));
+        eprintln!("# recovery_2deg: {}", never(c.recovery_2deg));
+        eprintln!("# recovery_5deg: {}", never(c.recovery_5deg));
+        eprintln!("# tolerance_pos: {}", c.tolerance_pos);
+        eprintln!("# tolerance_neg: {}", c.tolerance_neg);
+        eprintln!("# swingup_steps_upright: {}", c.swingup_steps_upright);
+        eprintln!(
+            "# entry_lq_command: {}",
+            c.entry_lq_command
+                .map_or("never in U".to_string(), |u| u.to_string())
+        );
     }
-    out.flush().map_err(io)
+    Ok(())
 }

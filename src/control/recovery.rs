@@ -20,11 +20,17 @@ pub fn impulse_state() -> CartPoleState {
     CartPoleState::new(0.0, 0.0, 0.0, IMPULSE_DEG_PER_S.to_radians())
 }
 
+/// Consecutive steps within 2° that make a catch (what the paper's "30 iterations" describes).
+pub const CATCH_STEPS: u32 = 25;
+
 /// The outcome of one recovery test.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct Recovery {
     /// The cart left the track or the pole passed 15°.
     pub failed: bool,
+    /// Catch time: the first step n with |θ| ≤ 2° for the 25 steps n … n + 24; `None` when
+    /// there is none before the end or a failure (censored).
+    pub catch: Option<u32>,
     /// Recovery steps at the 2° band; `None` = never (censored).
     pub steps_2deg: Option<u32>,
     /// Recovery steps at the 5° band; `None` = never (censored).
@@ -39,6 +45,9 @@ pub struct RecoveryTracker {
     track_limit: f64,
     // Index of the last state seen outside each band, if any.
     last_outside: [Option<u32>; 2],
+    // Consecutive states within the 2° band, ending at the last one seen.
+    in_band: u32,
+    catch: Option<u32>,
     seen: u32,
     failed: bool,
 }
@@ -51,6 +60,8 @@ impl RecoveryTracker {
             fall: FALL_DEG.to_radians(),
             track_limit,
             last_outside: [None; 2],
+            in_band: 0,
+            catch: None,
             seen: 0,
             failed: false,
         }
@@ -69,6 +80,14 @@ impl RecoveryTracker {
         if s.x.abs() > self.track_limit || theta > self.fall {
             self.failed = true;
         }
+        self.in_band = if theta <= self.bands[0] {
+            self.in_band + 1
+        } else {
+            0
+        };
+        if self.in_band == CATCH_STEPS && self.catch.is_none() && !self.failed {
+            self.catch = Some(k + 1 - CATCH_STEPS);
+        }
         !self.failed
     }
 
@@ -83,6 +102,7 @@ impl RecoveryTracker {
         };
         Recovery {
             failed: self.failed,
+            catch: self.catch,
             steps_2deg: steps(self.last_outside[0]),
             steps_5deg: steps(self.last_outside[1]),
         }
@@ -156,6 +176,19 @@ mod tests {
         let r = track(&[0.0, 1.0, 3.0]);
         assert_eq!(r.steps_2deg, None);
         assert_eq!(r.steps_5deg, Some(0));
+    }
+
+    #[test]
+    fn a_catch_is_25_steps_within_2_degrees() {
+        let mut thetas = vec![0.0, 5.0, 3.0];
+        thetas.extend(std::iter::repeat_n(1.0, 24));
+        assert_eq!(
+            track(&thetas).catch,
+            None,
+            "24 steps in the band are not a catch"
+        );
+        thetas.push(1.5);
+        assert_eq!(track(&thetas).catch, Some(3));
     }
 
     #[test]

@@ -36,6 +36,33 @@ pub struct SwingUpEdges {
     pub theta_dot: Vec<f64>,
 }
 
+/// The named box layouts a spec can choose (`[cartpole] boxes`, or the `boxes` axis).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, PartialOrd, Ord, Hash)]
+pub enum BoxesPreset {
+    /// The paper's 270 balancing boxes (SPEC §3).
+    #[default]
+    Default,
+    /// Finer balancing boxes (630): the 75°/s impulse and a fast swing-through, and a cart at
+    /// 0.6 m/s and one at 1.35 m/s, fall in different boxes (SPEC §3, "Finer boxes").
+    Fine,
+}
+crate::named!(BoxesPreset, "box layout", { Default => "default", Fine => "fine" });
+
+impl BalanceEdges {
+    /// The balancing edges of `preset`.
+    pub fn preset(preset: BoxesPreset) -> Self {
+        match preset {
+            BoxesPreset::Default => BalanceEdges::default(),
+            BoxesPreset::Fine => BalanceEdges {
+                x: vec![-0.8, 0.8],
+                x_dot: vec![-1.0, -0.5, 0.5, 1.0],
+                theta_deg: vec![-6.0, -1.0, 0.0, 1.0, 6.0],
+                theta_dot_deg: vec![-100.0, -50.0, -15.0, 15.0, 50.0, 100.0],
+            },
+        }
+    }
+}
+
 impl Default for BalanceEdges {
     fn default() -> Self {
         BalanceEdges {
@@ -208,6 +235,24 @@ mod tests {
         let b = Boxes::paper();
         assert_eq!(b.n_balance_states(), 270);
         assert_eq!(b.n_states(), 270 + 12_705);
+    }
+
+    #[test]
+    fn fine_boxes_count_630_balancing_states() {
+        let b = Boxes::new(
+            &BalanceEdges::preset(BoxesPreset::Fine),
+            &SwingUpEdges::default(),
+        )
+        .unwrap();
+        assert_eq!(b.n_balance_states(), 3 * 5 * 6 * 7);
+        assert_eq!(b.n_states(), 630 + 12_705);
+        // The 75°/s impulse and a 150°/s swing-through no longer share a box.
+        let s = |v: f64| CartPoleState::new(0.0, 0.0, 0.0, v.to_radians());
+        assert_ne!(b.index(&s(75.0)), b.index(&s(150.0)));
+        assert_eq!(
+            Boxes::paper().index(&s(75.0)),
+            Boxes::paper().index(&s(150.0))
+        );
     }
 
     #[test]

@@ -310,6 +310,37 @@ impl GridMap {
         None
     }
 
+    /// One shortest S → G path as its cells, S first (breadth-first search; ties go to the
+    /// first action in index order), or `None` if G is unreachable.
+    pub fn shortest_path(&self) -> Option<Vec<(usize, usize)>> {
+        let mut parent = vec![usize::MAX; self.n_cells()];
+        let s0 = self.state(self.start.0, self.start.1);
+        parent[s0] = s0;
+        let mut queue = VecDeque::from([self.start]);
+        while let Some((r, c)) = queue.pop_front() {
+            if (r, c) == self.goal {
+                let mut path = vec![(r, c)];
+                let mut s = self.state(r, c);
+                while s != s0 {
+                    s = parent[s];
+                    path.push((s / self.cols, s % self.cols));
+                }
+                path.reverse();
+                return Some(path);
+            }
+            for &a in Action::ALL {
+                if let Some((nr, nc)) = self.neighbour(r, c, a) {
+                    let n = self.state(nr, nc);
+                    if parent[n] == usize::MAX {
+                        parent[n] = self.state(r, c);
+                        queue.push_back((nr, nc));
+                    }
+                }
+            }
+        }
+        None
+    }
+
     /// Number of distinct shortest S → G paths (counted by dynamic programming over BFS layers).
     pub fn count_shortest_paths(&self) -> u64 {
         let mut dist = vec![u32::MAX; self.n_cells()];
@@ -434,6 +465,9 @@ mod tests {
         assert_eq!(map.goal(), (0, 9));
         assert_eq!(map.shortest_path_length(), Some(22));
         assert_eq!(map.count_shortest_paths(), 19);
+        let path = map.shortest_path().unwrap();
+        assert_eq!(path.len(), 23, "22 moves visit 23 cells");
+        assert_eq!((path[0], path[22]), ((9, 0), (0, 9)));
     }
 
     #[test]

@@ -10,37 +10,16 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use crate::named::Named;
 
-use crate::spec::Task;
 use crate::stats::bootstrap::{
     BootstrapConfig, CodedSample, bca_interval, draw_indices, percentile_interval,
 };
 use crate::stats::compare::{holm, probability_of_improvement, seeds_for_power, welch_t_test};
 use crate::stats::{KaplanMeier, TimeToEvent, log_rank, t_interval, variance, wilson};
-use crate::sweep::{Cell, RunRecord};
+use crate::sweep::{Cell, Experiment, RunRecord};
 
-use super::metric::Metric;
-
-/// A number with its interval (NaN where undefined).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Interval {
-    /// The estimate.
-    pub value: f64,
-    /// Lower end.
-    pub lo: f64,
-    /// Upper end.
-    pub hi: f64,
-}
-
-impl Interval {
-    /// An undefined number.
-    pub fn nan() -> Self {
-        Interval {
-            value: f64::NAN,
-            lo: f64::NAN,
-            hi: f64::NAN,
-        }
-    }
-}
+pub use super::interval::Interval;
+use super::metric::{Measure, Metric};
+use super::values::{ValueComparison, ValueSummary, compare_values, summarise_values};
 
 /// One metric of one cell.
 #[derive(Debug, Clone, PartialEq)]
@@ -125,6 +104,12 @@ pub struct Analysis {
     pub summaries: Vec<Vec<MetricSummary>>,
     /// Comparisons, by supervised cell then metric.
     pub comparisons: Vec<Comparison>,
+    /// Value measures (cart-pole), in report order.
+    pub measures: Vec<Measure>,
+    /// `value_summaries[cell][measure]`.
+    pub value_summaries: Vec<Vec<ValueSummary>>,
+    /// Value comparisons, by supervised cell then measure.
+    pub value_comparisons: Vec<ValueComparison>,
     /// The A/A check, when there is a baseline with at least 4 runs.
     pub aa: Option<AaCheck>,
 }
@@ -487,17 +472,17 @@ pub fn cell_observations(
 /// Runs every analysis of a sweep.
 /// Runs every analysis of a sweep; `None` when `stop` was set before it finished.
 pub fn analyse(
-    task: Task,
-    episodes: u32,
-    cells: &[Cell],
+    experiment: &Experiment,
     runs: &[RunRecord],
     cfg: &BootstrapConfig,
     aa_splits: u32,
     stop: &AtomicBool,
 ) -> Option<Analysis> {
     let stopped = || stop.load(Ordering::Relaxed);
+    let task = experiment.spec().task;
+    let cells = experiment.cells();
     let metrics = Metric::for_task(task);
-    let horizons: Vec<f64> = metrics.iter().map(|m| m.horizon(episodes)).collect();
+    let horizons: Vec<f64> = metrics.iter().map(|m| m.horizon(experiment)).collect();
     let observations: Vec<Vec<Vec<TimeToEvent>>> = cells
         .iter()
         .map(|c| {
@@ -554,8 +539,67 @@ pub fn analyse(
         })
         .collect();
     let mut comparisons = comparisons?;
-    let adjusted = holm(&comparisons.iter().map(|c| c.logrank_p).collect::<Vec<_>>());
-    for (c, p) in comparisons.iter_mut().zip(adjusted) {
+
+    let measures = Measure::for_task(task);
+    let values: Vec<Vec<Vec<Option<f64>>>> = cells
+        .iter()
+        .map(|c| {
+            let mut mine: Vec<&RunRecord> = runs.iter().filter(|r| r.cell_id == c.id).collect();
+            mine.sort_by_key(|r| r.replicate);
+            measures
+                .iter()
+                .map(|&m| mine.iter().map(|r| m.value(r)).collect())
+                .collect()
+        })
+        .collect();
+    let value_jobs: Vec<(usize, usize)> = (0..cells.len())
+        .flat_map(|c| (0..measures.len()).map(move |m| (c, m)))
+        .collect();
+    let flat: Option<Vec<ValueSummary>> = value_jobs
+        .par_iter()
+        .map(|&(c, m)| {
+            (!stopped()).then(|| {
+                let present: Vec<f64> = values[c][m].iter().flatten().copied().collect();
+                summarise_values(
+                    &present,
+                    cfg,
+                    &format!("cell={c};measure={}", measures[m].name()),
+                )
+            })
+        })
+        .collect();
+    let mut value_summaries: Vec<Vec<ValueSummary>> = vec![Vec::new(); cells.len()];
+    for ((c, _), s) in value_jobs.iter().zip(flat?) {
+        value_summaries[*c].push(s);
+    }
+    let value_pairs: Vec<(usize, usize, usize)> = cells
+        .iter()
+        .filter(|c| !c.is_baseline())
+        .filter_map(|c| baseline_of(cells, c).map(|b| (c.id, b)))
+        .flat_map(|(c, b)| (0..measures.len()).map(move |m| (c, b, m)))
+        .filter(|&(_, _, m)| measures[m].higher_is_better().is_some())
+        .collect();
+    let value_comparisons: Option<Vec<ValueComparison>> = value_pairs
+        .par_iter()
+        .map(|&(c, b, m)| {
+            (!stopped())
+                .then(|| compare_values((c, b), &values[c][m], &values[b][m], measures[m], cfg))
+        })
+        .collect();
+    let mut value_comparisons = value_comparisons?;
+
+    // Holm over every test of the report: the log-rank tests, then the Welch tests.
+    let p_values: Vec<f64> = comparisons
+        .iter()
+        .map(|c| c.logrank_p)
+        .chain(value_comparisons.iter().map(|c| c.welch_p))
+        .collect();
+    let adjusted = holm(&p_values);
+    let (tte, rest) = adjusted.split_at(comparisons.len());
+    for (c, &p) in comparisons.iter_mut().zip(tte) {
+        c.p_holm = p;
+    }
+    for (c, &p) in value_comparisons.iter_mut().zip(rest) {
         c.p_holm = p;
     }
 
@@ -597,6 +641,9 @@ pub fn analyse(
         horizons,
         summaries,
         comparisons,
+        measures,
+        value_summaries,
+        value_comparisons,
         aa,
     })
 }

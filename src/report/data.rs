@@ -11,7 +11,7 @@ use crate::spec::{Axis, Task};
 use crate::sweep::outputs::runs_header;
 use crate::sweep::{CartPoleRecord, CurveMetric, Experiment, RunRecord};
 
-/// One row of `runs.csv` as written (cart-pole columns absent for the grid world).
+/// One row of `runs.csv` as written (the columns of the task's axes and metrics).
 #[derive(Debug, Deserialize)]
 struct RunRow {
     run_id: u64,
@@ -21,7 +21,12 @@ struct RunRow {
     alpha: String,
     gamma: String,
     supervisor_fraction: String,
-    waypoints: String,
+    #[serde(default)]
+    advice_episodes: Option<String>,
+    #[serde(default)]
+    waypoints: Option<String>,
+    #[serde(default)]
+    boxes: Option<String>,
     replicate: u32,
     seed: u64,
     episodes: u32,
@@ -30,15 +35,27 @@ struct RunRow {
     e_find: Option<u32>,
     total_steps: u64,
     #[serde(default)]
+    auc: Option<f64>,
+    #[serde(default)]
+    final_score: Option<f64>,
+    #[serde(default)]
+    balance_steps: Option<f64>,
+    #[serde(default)]
+    impulse_failed: Option<u8>,
+    #[serde(default)]
+    catch_steps: Option<u32>,
+    #[serde(default)]
     recovery_2deg: Option<u32>,
     #[serde(default)]
     recovery_5deg: Option<u32>,
     #[serde(default)]
-    perturbation_failed: Option<u8>,
+    tolerance_pos: Option<u32>,
     #[serde(default)]
-    final_steps_upright: Option<u32>,
+    tolerance_neg: Option<u32>,
     #[serde(default)]
-    final_longest_upright: Option<u32>,
+    swingup_steps_upright: Option<u32>,
+    #[serde(default)]
+    entry_lq_command: Option<f64>,
 }
 
 impl RunRow {
@@ -72,14 +89,17 @@ impl RunRow {
                 spec.task.name()
             ));
         }
-        let fields = [
-            (Axis::Epsilon, &self.epsilon),
-            (Axis::Alpha, &self.alpha),
-            (Axis::Gamma, &self.gamma),
-            (Axis::SupervisorFraction, &self.supervisor_fraction),
-            (Axis::Waypoints, &self.waypoints),
-        ];
-        for (axis, value) in fields {
+        let empty = String::new();
+        for &axis in Axis::for_task(spec.task) {
+            let value = match axis {
+                Axis::Epsilon => &self.epsilon,
+                Axis::Alpha => &self.alpha,
+                Axis::Gamma => &self.gamma,
+                Axis::SupervisorFraction => &self.supervisor_fraction,
+                Axis::AdviceEpisodes => self.advice_episodes.as_ref().unwrap_or(&empty),
+                Axis::Waypoints => self.waypoints.as_ref().unwrap_or(&empty),
+                Axis::Boxes => self.boxes.as_ref().unwrap_or(&empty),
+            };
             if *value != cell.value_text(axis) {
                 return Some(format!(
                     "{}: {value:?}, but cell {} has {:?}",
@@ -124,19 +144,25 @@ impl RunRow {
                 _ => {}
             }
         }
-        if spec.task.cartpole().is_some() != self.perturbation_failed.is_some() {
-            return Some("perturbation_failed: the cart-pole columns do not match the task".into());
+        if spec.task.cartpole().is_some() != self.impulse_failed.is_some() {
+            return Some("impulse_failed: the cart-pole columns do not match the task".into());
         }
         None
     }
 
     fn into_record(self) -> RunRecord {
-        let cartpole = self.perturbation_failed.map(|failed| CartPoleRecord {
+        let cartpole = self.impulse_failed.map(|failed| CartPoleRecord {
+            auc: self.auc.unwrap_or(f64::NAN),
+            final_score: self.final_score.unwrap_or(f64::NAN),
+            balance_steps: self.balance_steps.unwrap_or(f64::NAN),
+            impulse_failed: failed == 1,
+            catch_steps: self.catch_steps,
             recovery_2deg: self.recovery_2deg,
             recovery_5deg: self.recovery_5deg,
-            perturbation_failed: failed == 1,
-            final_steps_upright: self.final_steps_upright.unwrap_or(0),
-            final_longest_upright: self.final_longest_upright.unwrap_or(0),
+            tolerance_pos: self.tolerance_pos.unwrap_or(0),
+            tolerance_neg: self.tolerance_neg.unwrap_or(0),
+            swingup_steps_upright: self.swingup_steps_upright.unwrap_or(0),
+            entry_lq_command: self.entry_lq_command,
         });
         RunRecord {
             run_id: self.run_id,
@@ -281,4 +307,40 @@ pub fn read_curves(path: &Path) -> Result<Vec<CurveRow>> {
         )));
     }
     Ok(rows)
+}
+
+/// One row of `impulse.csv`: a cell's θ and x after the impulse at one step, over its runs.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+pub struct ImpulseRow {
+    /// Cell id.
+    pub cell_id: usize,
+    /// Step after the impulse.
+    pub step: u32,
+    /// Time (s).
+    pub t: f64,
+    /// Runs not failed by this step.
+    pub alive: u64,
+    /// Median θ (degrees).
+    pub theta_median: f64,
+    /// First quartile of θ.
+    pub theta_q1: f64,
+    /// Third quartile of θ.
+    pub theta_q3: f64,
+    /// Median x (m).
+    pub x_median: f64,
+    /// First quartile of x.
+    pub x_q1: f64,
+    /// Third quartile of x.
+    pub x_q3: f64,
+}
+
+/// Reads `impulse.csv` (cart-pole sweeps); an empty list when there is none.
+pub fn read_impulse(path: &Path) -> Result<Vec<ImpulseRow>> {
+    if !path.exists() {
+        return Ok(Vec::new());
+    }
+    Ok(read_csv(path, &["cell_id", "step", "t", "alive"])?
+        .into_iter()
+        .map(|(_, r)| r)
+        .collect())
 }

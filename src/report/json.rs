@@ -57,15 +57,36 @@ pub fn render(model: &ReportModel) -> Value {
                     )
                 })
                 .collect();
+            let measures: serde_json::Map<String, Value> = analysis
+                .measures
+                .iter()
+                .zip(&analysis.value_summaries[cell.id])
+                .map(|(m, s)| {
+                    (
+                        m.name().to_string(),
+                        json!({
+                            "label": m.label(),
+                            "n": s.n,
+                            "mean": estimate(&s.mean, "mean over runs", "Student t", c),
+                            "median": estimate(&s.median, "median over runs", &boot("percentile"), c),
+                            "q1": jnum(s.q1),
+                            "q3": jnum(s.q3),
+                        }),
+                    )
+                })
+                .collect();
             json!({
                 "cell_id": cell.id,
                 "epsilon": cell.epsilon,
                 "alpha": cell.alpha,
                 "gamma": cell.gamma,
                 "supervisor_fraction": cell.supervisor_fraction,
+                "advice_episodes": cell.advice_episodes,
                 "waypoints": cell.waypoints,
+                "boxes": cell.boxes.map(|b| b.name()),
                 "role": if cell.is_baseline() { "baseline" } else { "supervised" },
                 "metrics": metrics,
+                "measures": measures,
             })
         })
         .collect();
@@ -89,6 +110,46 @@ pub fn render(model: &ReportModel) -> Value {
             })
         })
         .collect();
+    let value_comparisons: Vec<Value> = analysis
+        .value_comparisons
+        .iter()
+        .map(|k| {
+            json!({
+                "cell_id": k.cell_id,
+                "baseline_id": k.baseline_id,
+                "measure": k.measure.name(),
+                "n_pairs": k.n_pairs,
+                "delta_mean": estimate(&k.delta_mean, "mean supervised - baseline", &boot("paired BCa"), c),
+                "prob_improvement": estimate(&k.prob_improvement, "P(supervised better), ties 1/2", &boot("paired percentile"), c),
+                "welch_p": {"value": jnum(k.welch_p), "test": "Welch t"},
+                "p_holm": {"value": jnum(k.p_holm), "method": "Holm step-down over all tests of this report"},
+                "note": k.note,
+            })
+        })
+        .collect();
+    let lq: Vec<Value> = model
+        .lq
+        .iter()
+        .map(|r| {
+            let b = &r.battery;
+            json!({
+                "controller": r.label,
+                "balance_steps": b.balance_steps,
+                "impulse_failed": b.impulse.failed,
+                "catch_steps": b.impulse.catch,
+                "recovery_2deg": b.impulse.steps_2deg,
+                "recovery_5deg": b.impulse.steps_5deg,
+                "tolerance_pos": b.tolerance_pos,
+                "tolerance_neg": b.tolerance_neg,
+                "swingup_steps_upright": b.swingup_steps_upright,
+            })
+        })
+        .collect();
+    let notes: Vec<Value> = model
+        .notes
+        .iter()
+        .map(|(cell, metric, text)| json!({"cell_id": cell, "metric": metric, "text": text}))
+        .collect();
     let findings: Vec<Value> = model
         .findings
         .iter()
@@ -96,7 +157,7 @@ pub fn render(model: &ReportModel) -> Value {
             json!({
                 "cell_id": f.cell_id,
                 "baseline_id": f.baseline_id,
-                "metric": f.metric.name(),
+                "metric": f.metric,
                 "text": f.text,
                 "warnings": f.warnings,
             })
@@ -124,6 +185,9 @@ pub fn render(model: &ReportModel) -> Value {
         "bootstrap": {"resamples": b, "seed": meta.bootstrap.seed, "confidence_level": c, "generator": "Xoshiro256++ seeded by mix(seed, stable_key(estimate name))"},
         "cells": cells_json,
         "comparisons": comparisons,
+        "value_comparisons": value_comparisons,
+        "lq_battery": lq,
+        "notes": notes,
         "findings": findings,
         "aa_check": aa,
     })

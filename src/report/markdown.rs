@@ -9,6 +9,7 @@ use crate::named::Named;
 use crate::spec::Task;
 
 use super::analysis::MetricSummary;
+use super::metric::{Measure, Metric};
 use super::model::{ReportModel, cell_title};
 use super::text::{capitalise, fmt, fmt_p, interval, median};
 
@@ -53,22 +54,34 @@ pub fn render(model: &ReportModel) -> String {
             "No supervised cell has a baseline in this sweep, so there is nothing to compare."
         );
     }
-    for (m, &metric) in analysis.metrics.iter().enumerate() {
-        let findings: Vec<_> = model
-            .findings
-            .iter()
-            .filter(|f| f.metric == metric)
-            .collect();
+    let headings: Vec<(&str, String)> = analysis
+        .metrics
+        .iter()
+        .enumerate()
+        .map(|(m, metric)| {
+            (
+                metric.name(),
+                format!(
+                    "**{}** ({}, horizon {}):\n",
+                    capitalise(metric.label(meta.task)),
+                    metric.unit(),
+                    fmt(analysis.horizons[m], 0)
+                ),
+            )
+        })
+        .chain(
+            analysis
+                .measures
+                .iter()
+                .map(|m| (m.name(), format!("**{}**:\n", capitalise(m.label())))),
+        )
+        .collect();
+    for (name, heading) in headings {
+        let findings: Vec<_> = model.findings.iter().filter(|f| f.metric == name).collect();
         if findings.is_empty() {
             continue;
         }
-        let _ = writeln!(
-            s,
-            "**{}** ({}, horizon {}):\n",
-            capitalise(metric.label(meta.task)),
-            metric.unit(),
-            fmt(analysis.horizons[m], 0)
-        );
+        let _ = writeln!(s, "{heading}");
         for f in findings {
             let mut line = format!("- {}", f.text);
             for w in &f.warnings {
@@ -95,11 +108,18 @@ pub fn render(model: &ReportModel) -> String {
             }
         );
     }
+    if !model.notes.is_empty() {
+        let _ = writeln!(s);
+        for (cell, _, note) in &model.notes {
+            let _ = writeln!(s, "- ⚠ cell {cell}: {note}.");
+        }
+    }
     paper_table(&mut s, model);
     let _ = writeln!(s, "\n## Cells\n");
     for m in 0..analysis.metrics.len() {
         summary_table(&mut s, model, m);
     }
+    battery_table(&mut s, model);
     let _ = writeln!(
         s,
         "\n## Supervised against baseline (paired by replicate)\n"
@@ -137,6 +157,34 @@ pub fn render(model: &ReportModel) -> String {
         })
         .collect();
     s.push_str(&markdown_table(&header, &rows));
+    if !analysis.value_comparisons.is_empty() {
+        let header = [
+            "cell".to_string(),
+            "baseline".into(),
+            "measure".into(),
+            format!("Δ mean [{pct}%]"),
+            format!("P(better) [{pct}%]"),
+            "Welch p".into(),
+            "Holm p".into(),
+        ];
+        let rows: Vec<Vec<String>> = analysis
+            .value_comparisons
+            .iter()
+            .map(|c| {
+                vec![
+                    c.cell_id.to_string(),
+                    c.baseline_id.to_string(),
+                    c.measure.name().to_string(),
+                    interval(&c.delta_mean, 2),
+                    interval(&c.prob_improvement, 3),
+                    fmt_p(c.welch_p),
+                    fmt_p(c.p_holm),
+                ]
+            })
+            .collect();
+        let _ = writeln!(s);
+        s.push_str(&markdown_table(&header, &rows));
+    }
     let _ = writeln!(s, "\n## Figures\n");
     for f in &model.figures {
         let _ = writeln!(
@@ -245,42 +293,109 @@ fn paper_table(s: &mut String, model: &ReportModel) {
                 "\n### Paper vs here: recovery from the 75°/s impulse (steps of 0.02 s)\n"
             );
             let mut rows: Vec<Vec<String>> = model
-                .impulse
+                .lq
                 .iter()
                 .map(|r| {
-                    let paper = match r.lq {
-                        None => "30",
-                        Some(LqVariant::Clamped) => "250 (\"limited\" LQ)",
-                        Some(_) => "—",
+                    let paper = match r.variant {
+                        LqVariant::Clamped => "250 (\"limited\" LQ)",
+                        _ => "—",
                     };
+                    let i = &r.battery.impulse;
                     vec![
                         r.label.clone(),
                         paper.into(),
-                        show(r.recovery.steps_2deg),
-                        show(r.recovery.steps_5deg),
+                        show(i.catch),
+                        show(i.steps_2deg),
+                        show(i.steps_5deg),
                     ]
                 })
                 .collect();
+            let metric_index = |m: Metric| analysis.metrics.iter().position(|&x| x == m);
+            let (Some(catch), Some(r2), Some(r5)) = (
+                metric_index(Metric::Catch),
+                metric_index(Metric::Recovery2Deg),
+                metric_index(Metric::Recovery5Deg),
+            ) else {
+                return;
+            };
             for (cell, summaries) in model.cells.iter().zip(&analysis.summaries) {
-                if summaries.len() >= 4 {
-                    rows.push(vec![
-                        format!(
-                            "RL cell {} ({}), KM median over runs",
-                            cell.id,
-                            cell_title(cell)
-                        ),
-                        "—".into(),
-                        median(&summaries[2].km_median, analysis.horizons[2]),
-                        median(&summaries[3].km_median, analysis.horizons[3]),
-                    ]);
-                }
+                rows.push(vec![
+                    format!(
+                        "learned greedy policies of cell {} ({}), KM median over runs",
+                        cell.id,
+                        cell_title(cell)
+                    ),
+                    "30".into(),
+                    median(&summaries[catch].km_median, analysis.horizons[catch]),
+                    median(&summaries[r2].km_median, analysis.horizons[r2]),
+                    median(&summaries[r5].km_median, analysis.horizons[r5]),
+                ]);
             }
             s.push_str(&markdown_table(
-                &["controller", "paper", "here, 2° band", "here, 5° band"],
+                &[
+                    "controller",
+                    "paper",
+                    "here: catch (25 steps within 2°)",
+                    "here: recovery, 2° band",
+                    "here: recovery, 5° band",
+                ],
                 &rows,
             ));
+            let _ = writeln!(
+                s,
+                "\nThe paper's \"30 iterations\" for its RL agent is a time to catch the pole; its 250 for the \"limited\" LQ gives no weights (these are SPEC's Bryson weights). The learned policies are the greedy policies at the end of the budget, without exploration or supervisor."
+            );
         }
     }
+}
+
+/// The final battery (SPEC §4) per cell, and the same tests for the LQ variants.
+fn battery_table(out: &mut String, model: &ReportModel) {
+    let analysis = &model.analysis;
+    if analysis.measures.is_empty() {
+        return;
+    }
+    let pct = model.percent();
+    let _ = writeln!(
+        out,
+        "\n**Final battery** (the greedy policy at the end of the budget, no exploration, no supervisor; mean [t {pct}%] and median [bootstrap {pct}%] over runs):\n"
+    );
+    let mut header = vec!["cell".to_string()];
+    header.extend(analysis.measures.iter().map(|m| m.label().to_string()));
+    let mut rows: Vec<Vec<String>> = model
+        .cells
+        .iter()
+        .map(|cell| {
+            let mut row = vec![format!("{} {}", cell.id, cell_title(cell))];
+            for v in &analysis.value_summaries[cell.id] {
+                row.push(if v.n == 0 {
+                    "—".into()
+                } else {
+                    format!(
+                        "{}; median {}",
+                        interval(&v.mean, 1),
+                        interval(&v.median, 1)
+                    )
+                });
+            }
+            row
+        })
+        .collect();
+    for r in &model.lq {
+        let b = &r.battery;
+        let mut row = vec![r.label.clone()];
+        for m in &analysis.measures {
+            row.push(match m {
+                Measure::BalanceSteps => fmt(b.balance_steps, 1),
+                Measure::TolerancePos => b.tolerance_pos.to_string(),
+                Measure::ToleranceNeg => b.tolerance_neg.to_string(),
+                Measure::SwingupSteps => b.swingup_steps_upright.to_string(),
+                _ => "—".into(),
+            });
+        }
+        rows.push(row);
+    }
+    out.push_str(&markdown_table(&header, &rows));
 }
 
 fn methods(s: &mut String) {

@@ -7,6 +7,7 @@
 
 pub mod analysis;
 pub mod data;
+pub mod interval;
 pub mod json;
 pub mod markdown;
 pub mod metric;
@@ -14,15 +15,16 @@ pub mod model;
 pub mod svg;
 pub mod tables;
 pub mod text;
+pub mod values;
 
-pub use metric::Metric;
+pub use metric::{Measure, Metric};
 pub use model::ReportModel;
 
 use crate::error::{Error, Result};
 use crate::files::write_atomic;
 use crate::sweep::{Experiment, RunRecord, SweepDir};
 
-use data::{CurveRow, read_curves, read_runs};
+use data::{CurveRow, ImpulseRow, read_curves, read_impulse, read_runs};
 
 /// The inputs of a report, read from a sweep directory and checked against its spec.
 #[derive(Debug)]
@@ -33,6 +35,8 @@ pub struct ReportInputs {
     pub runs: Vec<RunRecord>,
     /// curves.csv.
     pub curves: Vec<CurveRow>,
+    /// impulse.csv (cart-pole).
+    pub impulse: Vec<ImpulseRow>,
 }
 
 /// Reads `dir`'s spec.toml, runs.csv and curves.csv.
@@ -40,10 +44,12 @@ pub fn load(dir: &SweepDir) -> Result<ReportInputs> {
     let experiment = dir.recorded_experiment()?;
     let runs = read_runs(&dir.file("runs.csv"), &experiment)?;
     let curves = read_curves(&dir.file("curves.csv"))?;
+    let impulse = read_impulse(&dir.file("impulse.csv"))?;
     Ok(ReportInputs {
         experiment,
         runs,
         curves,
+        impulse,
     })
 }
 

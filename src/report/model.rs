@@ -5,18 +5,23 @@
 use std::fmt::Write as _;
 use std::sync::atomic::AtomicBool;
 
+use crate::control::battery::{Battery, battery};
 use crate::control::lq::LqVariant;
-use crate::control::{Recovery, run_recovery};
+use crate::control::run_recovery;
 use crate::env::cartpole::{CartPoleState, wrap_angle};
+use crate::env::gridworld::Action;
 use crate::named::Named;
 use crate::spec::{Axis, PAPER, Task, canonical};
 use crate::stats::bootstrap::BootstrapConfig;
 use crate::sweep::{Cell, CurveMetric, Experiment, RunRecord, World};
+use crate::train::Bootstrap;
+use crate::train::cartpole::entry_commands;
 
 use super::analysis::{Analysis, Comparison, analyse};
-use super::data::CurveRow;
-use super::metric::Metric;
+use super::data::{CurveRow, ImpulseRow};
+use super::metric::{Measure, Metric};
 use super::text::{fmt, fmt_p, interval, median, percent};
+use super::values::ValueComparison;
 
 /// One line with a band: points (x, centre, lower, upper).
 #[derive(Debug, Clone, PartialEq)]
@@ -27,7 +32,7 @@ pub struct BandSeries {
     pub points: Vec<(f64, f64, f64, f64)>,
 }
 
-/// One cell's distribution in a [`Chart::Distribution`].
+/// One box of a [`Chart::Distribution`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct Distribution {
     /// Axis label.
@@ -38,7 +43,7 @@ pub struct Distribution {
     pub censored: u64,
 }
 
-/// Where a line chart's legend goes.
+/// Where a chart's legend goes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum LegendPlace {
     /// Lower right.
@@ -47,10 +52,21 @@ pub enum LegendPlace {
     UpperRight,
 }
 
+/// A waypoint drawn on a map.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct MapArrow {
+    /// Row.
+    pub row: usize,
+    /// Column.
+    pub col: usize,
+    /// The advised action.
+    pub action: Action,
+}
+
 /// A figure's content: what to draw, never how.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Chart {
-    /// Lines with bands (learning curves, Kaplan–Meier curves).
+    /// Lines with bands (learning curves, Kaplan–Meier curves, impulse responses over seeds).
     Bands {
         /// Title.
         title: String,
@@ -60,6 +76,10 @@ pub enum Chart {
         y_label: String,
         /// The series.
         series: Vec<BandSeries>,
+        /// A logarithmic y axis.
+        log_y: bool,
+        /// Dashed horizontal lines (y, legend label).
+        references: Vec<(f64, String)>,
     },
     /// Box plots of observed values per cell.
     Distribution {
@@ -67,10 +87,12 @@ pub enum Chart {
         title: String,
         /// y axis label.
         y_label: String,
-        /// The metric's horizon (top of the y axis).
+        /// Top of the y axis (a metric's horizon).
         horizon: f64,
         /// One box per cell.
         cells: Vec<Distribution>,
+        /// Dashed horizontal lines (y, legend label), e.g. the LQ controllers' values.
+        references: Vec<(f64, String)>,
     },
     /// A heat map of `values[y][x]`.
     HeatMap {
@@ -91,7 +113,7 @@ pub enum Chart {
         /// Text of an undefined cell.
         undefined_text: String,
     },
-    /// Plain lines, e.g. an impulse response.
+    /// Plain lines, e.g. one impulse response.
     Lines {
         /// Title.
         title: String,
@@ -105,6 +127,17 @@ pub enum Chart {
         reference_lines: Vec<(f64, String)>,
         /// Legend position.
         legend: LegendPlace,
+    },
+    /// The grid map with its walls, S and G, one optimal path and the waypoints.
+    Map {
+        /// Title.
+        title: String,
+        /// The map, one string per row (`S`, `G`, `.`, `#`).
+        rows: Vec<String>,
+        /// One optimal path's cells, S first.
+        path: Vec<(usize, usize)>,
+        /// The waypoints.
+        arrows: Vec<MapArrow>,
     },
 }
 
@@ -122,8 +155,8 @@ pub struct Figure {
 /// A finding: one comparison in plain language, with what limits it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Finding {
-    /// The metric.
-    pub metric: Metric,
+    /// The metric or measure (by name).
+    pub metric: &'static str,
     /// The supervised cell.
     pub cell_id: usize,
     /// Its baseline.
@@ -134,15 +167,19 @@ pub struct Finding {
     pub warnings: Vec<String>,
 }
 
-/// One controller's response to the 75°/s impulse.
+/// One LQ variant's battery and impulse response (computed once per sweep).
 #[derive(Debug, Clone, PartialEq)]
-pub struct ImpulseResult {
-    /// Who: an LQ variant, or `None` for the learned policy.
-    pub lq: Option<LqVariant>,
+pub struct LqResult {
+    /// The variant.
+    pub variant: LqVariant,
     /// Label in tables and legends.
     pub label: String,
-    /// The recovery.
-    pub recovery: Recovery,
+    /// The battery.
+    pub battery: Battery,
+    /// θ (degrees) against time after the 75°/s impulse.
+    pub theta: Vec<(f64, f64)>,
+    /// x (m) against time after the impulse.
+    pub x: Vec<(f64, f64)>,
 }
 
 /// The cells the "paper vs here" table compares, when the sweep has them.
@@ -175,6 +212,12 @@ pub struct Meta {
     pub env_steps: u64,
     /// The bootstrap settings.
     pub bootstrap: BootstrapConfig,
+    /// The bootstrap rule at advised states (grid world).
+    pub bootstrap_rule: Bootstrap,
+    /// Cart-pole: evaluation period and starts.
+    pub evaluation: Option<(u32, u32)>,
+    /// The cart-pole's force magnitude (N).
+    pub force: f64,
 }
 
 /// Everything a report shows.
@@ -188,21 +231,25 @@ pub struct ReportModel {
     pub analysis: Analysis,
     /// The comparisons in words, in report order (by metric, then cell).
     pub findings: Vec<Finding>,
+    /// Warnings about a cell's metric that are not about one comparison (censoring at the
+    /// horizon), as (cell, metric name, text).
+    pub notes: Vec<(usize, &'static str, String)>,
     /// The grid world's "paper vs here" cells.
     pub paper: Option<PaperCells>,
-    /// The cart-pole impulse responses: the learned median-seed policy, then the LQ variants.
-    pub impulse: Vec<ImpulseResult>,
+    /// Cart-pole: the LQ controllers' batteries.
+    pub lq: Vec<LqResult>,
     /// The figures, in report order.
     pub figures: Vec<Figure>,
 }
 
 impl ReportModel {
-    /// Computes the report of `experiment` from its runs and curves; `None` when `stop` was set
-    /// before it finished.
+    /// Computes the report of `experiment` from its runs, curves and impulse responses; `None`
+    /// when `stop` was set before it finished.
     pub fn build(
         experiment: &Experiment,
         runs: &[RunRecord],
         curves: &[CurveRow],
+        impulse: &[ImpulseRow],
         stop: &AtomicBool,
     ) -> Option<Self> {
         let spec = experiment.spec();
@@ -212,15 +259,7 @@ impl ReportModel {
             confidence: spec.report.confidence,
             seed: spec.report.bootstrap_seed,
         };
-        let analysis = analyse(
-            spec.task,
-            spec.episodes,
-            &cells,
-            runs,
-            &bootstrap,
-            spec.report.aa_splits,
-            stop,
-        )?;
+        let analysis = analyse(experiment, runs, &bootstrap, spec.report.aa_splits, stop)?;
         let meta = Meta {
             name: spec.name.clone(),
             task: spec.task,
@@ -231,21 +270,26 @@ impl ReportModel {
             runs: runs.len(),
             env_steps: runs.iter().map(|r| r.total_steps).sum(),
             bootstrap,
+            bootstrap_rule: spec.agent.bootstrap,
+            evaluation: spec
+                .task
+                .cartpole()
+                .map(|t| (spec.cartpole_eval_every(t), spec.cartpole.eval_starts)),
+            force: spec.cartpole.params.force_magnitude,
         };
-        let findings = findings(&meta, &cells, &analysis);
-        let paper = paper_cells(experiment);
-        let traces = impulse_traces(experiment, runs);
+        let lq = lq_results(experiment);
         let mut model = ReportModel {
+            findings: Vec::new(),
+            notes: horizon_notes(&analysis),
+            paper: paper_cells(experiment),
             meta,
             cells,
             analysis,
-            findings,
-            paper,
-            impulse: traces.iter().map(|t| t.result.clone()).collect(),
+            lq,
             figures: Vec::new(),
         };
-        model.figures = figures(experiment, &model, curves);
-        model.figures.extend(impulse_figures(traces));
+        model.findings = findings(&model);
+        model.figures = figures(experiment, &model, curves, impulse, runs);
         Some(model)
     }
 
@@ -255,7 +299,8 @@ impl ReportModel {
     }
 }
 
-fn cell_name(cell: &Cell) -> String {
+/// A cell's name in tables: its parameters, waypoints quoted.
+pub fn cell_title(cell: &Cell) -> String {
     let mut s = format!(
         "ε={} α={} γ={} f={}",
         cell.epsilon, cell.alpha, cell.gamma, cell.supervisor_fraction
@@ -263,33 +308,88 @@ fn cell_name(cell: &Cell) -> String {
     if let Some(w) = &cell.waypoints {
         let _ = write!(s, " waypoints `{w}`");
     }
+    if let Some(k) = cell.advice_episodes {
+        let _ = write!(s, " advice for {k} episodes");
+    }
+    if let Some(b) = cell.boxes {
+        let _ = write!(s, " {b} boxes");
+    }
     s
 }
 
-/// A cell's name in tables: its parameters, waypoints quoted.
-pub fn cell_title(cell: &Cell) -> String {
-    cell_name(cell)
-}
-
 fn supervisor_name(task: Task, cell: &Cell) -> String {
-    match (&cell.waypoints, task) {
+    let mut s = match (&cell.waypoints, task) {
         (Some(w), _) => format!("waypoints `{w}` (f = {})", cell.supervisor_fraction),
         (None, Task::Gridworld) => format!("f = {}", cell.supervisor_fraction),
         (None, _) => format!("LQ advice (f = {})", cell.supervisor_fraction),
+    };
+    if let Some(k) = cell.advice_episodes {
+        let _ = write!(s, " for the first {k} episodes");
     }
+    if let Some(b) = cell.boxes.filter(|b| *b != Default::default()) {
+        let _ = write!(s, ", {b} boxes");
+    }
+    s
 }
 
-fn findings(meta: &Meta, cells: &[Cell], analysis: &Analysis) -> Vec<Finding> {
+/// Warnings about a metric piling up at its horizon: more than half of the observed values in
+/// the last 10% of the horizon (SPEC §4: a degenerate endpoint).
+fn horizon_notes(analysis: &Analysis) -> Vec<(usize, &'static str, String)> {
+    let mut notes = Vec::new();
+    for (c, summaries) in analysis.summaries.iter().enumerate() {
+        for (m, s) in summaries.iter().enumerate() {
+            let h = analysis.horizons[m];
+            let late = s.observed_values.iter().filter(|&&v| v > 0.9 * h).count() as u64;
+            if s.n_observed > 0 && 2 * late > s.n_observed {
+                notes.push((
+                    c,
+                    analysis.metrics[m].name(),
+                    format!(
+                        "{late} of the {} observed values of {} fall in the last 10% of the horizon ({}): the endpoint piles up at the budget",
+                        s.n_observed,
+                        analysis.metrics[m].name(),
+                        fmt(h, 0)
+                    ),
+                ));
+            }
+        }
+    }
+    notes
+}
+
+fn findings(model: &ReportModel) -> Vec<Finding> {
+    let analysis = &model.analysis;
     let mut out = Vec::new();
     for &metric in &analysis.metrics {
         for c in analysis.comparisons.iter().filter(|c| c.metric == metric) {
-            out.push(finding(meta, cells, analysis, c));
+            out.push(finding(model, c));
+        }
+    }
+    for &measure in &analysis.measures {
+        for c in analysis
+            .value_comparisons
+            .iter()
+            .filter(|c| c.measure == measure)
+        {
+            out.push(value_finding(model, c));
         }
     }
     out
 }
 
-fn finding(meta: &Meta, cells: &[Cell], analysis: &Analysis, c: &Comparison) -> Finding {
+fn rule_note(model: &ReportModel, cell: &Cell) -> Option<String> {
+    let partial = cell.supervisor_fraction > 0.0 && cell.supervisor_fraction < 1.0;
+    (partial && model.meta.task == Task::Gridworld).then(|| {
+        format!(
+            "partial advice: the result depends on the bootstrap rule, here {} (SPEC §2)",
+            model.meta.bootstrap_rule.name()
+        )
+    })
+}
+
+fn finding(model: &ReportModel, c: &Comparison) -> Finding {
+    let analysis = &model.analysis;
+    let meta = &model.meta;
     let m = analysis
         .metrics
         .iter()
@@ -298,7 +398,7 @@ fn finding(meta: &Meta, cells: &[Cell], analysis: &Analysis, c: &Comparison) -> 
     let sup = &analysis.summaries[c.cell_id][m];
     let base = &analysis.summaries[c.baseline_id][m];
     let h = c.horizon;
-    let cell = &cells[c.cell_id];
+    let cell = &model.cells[c.cell_id];
     let medians = match (
         sup.km_median.value.is_finite(),
         base.km_median.value.is_finite(),
@@ -366,6 +466,15 @@ fn finding(meta: &Meta, cells: &[Cell], analysis: &Analysis, c: &Comparison) -> 
             warnings.push(format!("over half of the {who} runs are censored: read the restricted means and fractions, not the medians"));
         }
     }
+    for (id, who) in [(c.baseline_id, "baseline"), (c.cell_id, "supervised")] {
+        for (_, _, note) in model
+            .notes
+            .iter()
+            .filter(|(cell, name, _)| *cell == id && *name == c.metric.name())
+        {
+            warnings.push(format!("{who}: {note}"));
+        }
+    }
     if let Some(n) = c.seeds_for_80pct_power
         && n > u64::from(replicates)
     {
@@ -374,8 +483,46 @@ fn finding(meta: &Meta, cells: &[Cell], analysis: &Analysis, c: &Comparison) -> 
     if c.delta_rmst.lo <= 0.0 && c.delta_rmst.hi >= 0.0 {
         warnings.push("the interval of the RMST difference includes 0".to_string());
     }
+    warnings.extend(rule_note(model, cell));
     Finding {
-        metric: c.metric,
+        metric: c.metric.name(),
+        cell_id: c.cell_id,
+        baseline_id: c.baseline_id,
+        text,
+        warnings,
+    }
+}
+
+fn value_finding(model: &ReportModel, c: &ValueComparison) -> Finding {
+    let analysis = &model.analysis;
+    let m = analysis
+        .measures
+        .iter()
+        .position(|&m| m == c.measure)
+        .unwrap_or(0);
+    let sup = &analysis.value_summaries[c.cell_id][m];
+    let base = &analysis.value_summaries[c.baseline_id][m];
+    let cell = &model.cells[c.cell_id];
+    let text = format!(
+        "**{}**, ε = {}: mean {} vs {} (Δ {}); median {} vs {}; P(supervised better) {}; Welch p {} (Holm {}).",
+        supervisor_name(model.meta.task, cell),
+        cell.epsilon,
+        interval(&sup.mean, 2),
+        interval(&base.mean, 2),
+        interval(&c.delta_mean, 2),
+        fmt(sup.median.value, 1),
+        fmt(base.median.value, 1),
+        interval(&c.prob_improvement, 3),
+        fmt_p(c.welch_p),
+        fmt_p(c.p_holm),
+    );
+    let mut warnings = Vec::new();
+    warnings.extend(c.note.clone());
+    if c.delta_mean.lo <= 0.0 && c.delta_mean.hi >= 0.0 {
+        warnings.push("the interval of the difference includes 0".to_string());
+    }
+    Finding {
+        metric: c.measure.name(),
         cell_id: c.cell_id,
         baseline_id: c.baseline_id,
         text,
@@ -393,7 +540,10 @@ fn paper_cells(experiment: &Experiment) -> Option<PaperCells> {
     let cells = experiment.cells();
     let default_grid = |c: &Cell| c.epsilon == 0.1 && c.alpha == 1.0 && c.gamma == 0.95;
     let supervised = cells.iter().find(|c| {
-        default_grid(c) && c.supervisor_fraction == 1.0 && c.waypoints.as_deref() == Some(PAPER)
+        default_grid(c)
+            && c.supervisor_fraction == 1.0
+            && c.waypoints.as_deref() == Some(PAPER)
+            && c.advice_episodes.is_none()
     })?;
     let baseline = cells.iter().find(|c| default_grid(c) && c.is_baseline())?;
     Some(PaperCells {
@@ -402,12 +552,48 @@ fn paper_cells(experiment: &Experiment) -> Option<PaperCells> {
     })
 }
 
+/// The LQ variants' batteries (SPEC §4: the same tests as the learned policies).
+fn lq_results(experiment: &Experiment) -> Vec<LqResult> {
+    let World::CartPole { lq, .. } = experiment.world() else {
+        return Vec::new();
+    };
+    let params = experiment.spec().cartpole.params;
+    lq_variants(params.force_magnitude)
+        .into_iter()
+        .map(|(variant, label)| {
+            let (theta, x) = impulse_trace(&params, |s| lq.force(s, variant));
+            LqResult {
+                variant,
+                label,
+                battery: battery(&params, |s| lq.force(s, variant)),
+                theta,
+                x,
+            }
+        })
+        .collect()
+}
+
+fn lq_variants(force: f64) -> [(LqVariant, String); 3] {
+    [
+        (LqVariant::Clamped, format!("LQ clamped to ±{force} N")),
+        (LqVariant::Unclamped, "LQ unclamped".to_string()),
+        (LqVariant::Nearest, "LQ nearest action".to_string()),
+    ]
+}
+
 /// "ε=0.1 f=1 paper": a cell in legends.
-fn short(cell: &Cell) -> String {
-    match &cell.waypoints {
+pub fn short(cell: &Cell) -> String {
+    let mut s = match &cell.waypoints {
         Some(w) => format!("ε={} f={} {w}", cell.epsilon, cell.supervisor_fraction),
         None => format!("ε={} f={}", cell.epsilon, cell.supervisor_fraction),
+    };
+    if let Some(k) = cell.advice_episodes {
+        let _ = write!(s, " K={k}");
     }
+    if let Some(b) = cell.boxes.filter(|b| *b != Default::default()) {
+        let _ = write!(s, " {b}");
+    }
+    s
 }
 
 /// Turns a Kaplan–Meier curve (time, S, lower, upper) into the step function of
@@ -443,22 +629,41 @@ fn curve_series(
     }
 }
 
-fn figures(experiment: &Experiment, model: &ReportModel, curves: &[CurveRow]) -> Vec<Figure> {
+/// What a learning curve shows, for its caption: the greedy policy or the behaviour policy.
+fn policy_of(metric: CurveMetric, task: Task) -> &'static str {
+    match (metric, task) {
+        (CurveMetric::EvalScore, _) => "greedy policy (no exploration, no supervisor)",
+        (_, Task::Gridworld) => "behaviour policy (ε-greedy, waypoint advice taken)",
+        _ => "behaviour policy (ε-greedy, the LQ's actions on advised exploration steps included)",
+    }
+}
+
+fn figures(
+    experiment: &Experiment,
+    model: &ReportModel,
+    curves: &[CurveRow],
+    impulse: &[ImpulseRow],
+    runs: &[RunRecord],
+) -> Vec<Figure> {
     let cells = &model.cells;
     let analysis = &model.analysis;
+    let task = model.meta.task;
     let pct = model.percent();
-    let mut figures = Vec::new();
+    let mut figures = map_figures(experiment);
     let pairs: Vec<(usize, usize)> = analysis
         .comparisons
         .iter()
         .filter(|c| c.metric == Metric::EConv)
         .map(|c| (c.cell_id, c.baseline_id))
         .collect();
+    let optimum = match experiment.world() {
+        World::Grid { world, .. } => Some(f64::from(world.optimal_length())),
+        World::CartPole { .. } => None,
+    };
     for &(sup, base) in &pairs {
         for &metric in experiment.curve_metrics() {
             // curves.csv holds 95% t-intervals whatever the report's confidence level.
             let y_label = format!("{} (mean, 95% band)", metric.label());
-            let file = format!("learning_curve_{}_cell{sup}.svg", metric.name());
             let series = vec![
                 curve_series(
                     curves,
@@ -474,14 +679,21 @@ fn figures(experiment: &Experiment, model: &ReportModel, curves: &[CurveRow]) ->
                 ),
             ];
             let title = format!("Learning curve, {} vs baseline", short(&cells[sup]));
+            let steps = metric == CurveMetric::Steps;
             figures.push(Figure {
-                file,
-                caption: format!("{title}: {y_label}"),
+                file: format!("learning_curve_{}_cell{sup}.svg", metric.name()),
+                caption: format!("{title}: {y_label}; {}", policy_of(metric, task)),
                 chart: Chart::Bands {
                     title,
                     x_label: "episode".into(),
                     y_label,
                     series,
+                    log_y: steps,
+                    references: optimum
+                        .filter(|_| steps)
+                        .map(|l| (l, format!("L* = {l} (the optimal path)")))
+                        .into_iter()
+                        .collect(),
                 },
             });
         }
@@ -508,11 +720,13 @@ fn figures(experiment: &Experiment, model: &ReportModel, curves: &[CurveRow]) ->
                     x_label: "episode".into(),
                     y_label: "fraction of runs".into(),
                     series,
+                    log_y: false,
+                    references: Vec::new(),
                 },
             });
         }
     }
-    for (m, metric) in analysis.metrics.iter().enumerate().take(2) {
+    let distribution = |m: usize, title: String, references: Vec<(f64, String)>| {
         let dists: Vec<Distribution> = cells
             .iter()
             .map(|c| {
@@ -524,6 +738,15 @@ fn figures(experiment: &Experiment, model: &ReportModel, curves: &[CurveRow]) ->
                 }
             })
             .collect();
+        Chart::Distribution {
+            title,
+            y_label: analysis.metrics[m].unit().into(),
+            horizon: analysis.horizons[m],
+            cells: dists,
+            references,
+        }
+    };
+    for (m, metric) in analysis.metrics.iter().enumerate().take(2) {
         let title = format!(
             "Distribution of {} per cell (converged runs)",
             metric.name()
@@ -531,16 +754,93 @@ fn figures(experiment: &Experiment, model: &ReportModel, curves: &[CurveRow]) ->
         figures.push(Figure {
             file: format!("distribution_{}.svg", metric.name()),
             caption: title.clone(),
-            chart: Chart::Distribution {
-                title,
-                y_label: metric.unit().into(),
-                horizon: analysis.horizons[m],
-                cells: dists,
-            },
+            chart: distribution(m, title, Vec::new()),
         });
     }
     figures.extend(heat_map(experiment, analysis));
+    if task != Task::Gridworld {
+        figures.extend(impulse_figures(model, impulse));
+        if let Some(m) = analysis.metrics.iter().position(|&m| m == Metric::Catch) {
+            let title = "Catch time after the 75°/s impulse per cell (greedy policies)".to_string();
+            let references = model
+                .lq
+                .iter()
+                .filter_map(|r| {
+                    r.battery
+                        .impulse
+                        .catch
+                        .map(|c| (f64::from(c), r.label.clone()))
+                })
+                .collect();
+            figures.push(Figure {
+                file: "distribution_catch_steps.svg".into(),
+                caption: format!("{title}; dashed: the LQ controllers"),
+                chart: distribution(m, title, references),
+            });
+        }
+        figures.extend(tolerance_figure(model));
+        figures.extend(entry_figure(experiment, model, runs));
+    }
     figures
+}
+
+fn map_figures(experiment: &Experiment) -> Vec<Figure> {
+    let spec = experiment.spec();
+    if spec.task != Task::Gridworld {
+        return Vec::new();
+    }
+    let map = &spec.gridworld.map;
+    let rows: Vec<String> = map.to_ascii().lines().map(String::from).collect();
+    let path = map.shortest_path().unwrap_or_default();
+    let mut sets: Vec<&String> = experiment
+        .cells()
+        .iter()
+        .filter_map(|c| c.waypoints.as_ref())
+        .collect();
+    sets.dedup();
+    if sets.is_empty() {
+        return vec![Figure {
+            file: "map.svg".into(),
+            caption: format!(
+                "The grid map: walls, S, G and one of its {} optimal paths ({} moves)",
+                map.count_shortest_paths(),
+                path.len().saturating_sub(1)
+            ),
+            chart: Chart::Map {
+                title: "The grid map and an optimal path".into(),
+                rows,
+                path,
+                arrows: Vec::new(),
+            },
+        }];
+    }
+    sets.into_iter()
+        .filter_map(|name| {
+            let set = spec.waypoint_sets.get(name)?;
+            Some(Figure {
+                file: format!("map_{name}.svg"),
+                caption: format!(
+                    "The grid map with the `{name}` waypoints (arrows: the advised action) and one of its {} optimal paths ({} moves)",
+                    map.count_shortest_paths(),
+                    path.len().saturating_sub(1)
+                ),
+                chart: Chart::Map {
+                    title: format!("The grid map, waypoints `{name}`"),
+                    rows: rows.clone(),
+                    path: path.clone(),
+                    arrows: set
+                        .waypoints
+                        .iter()
+                        .map(|w| MapArrow {
+                            row: w.row,
+                            col: w.col,
+                            action: w.action,
+                        })
+                        .collect(),
+                },
+            })
+        })
+        .collect()
 }
 
 fn heat_map(experiment: &Experiment, analysis: &Analysis) -> Option<Figure> {
@@ -594,10 +894,152 @@ fn heat_map(experiment: &Experiment, analysis: &Analysis) -> Option<Figure> {
     })
 }
 
-/// The supervised cell whose learned policy the impulse figures show: the most supervised
-/// (the first of equal f), else the first cell.
-fn impulse_cell(experiment: &Experiment) -> Option<&Cell> {
-    experiment
+type Trace = Vec<(f64, f64)>;
+
+/// θ (degrees) and x (m) against time after the impulse under `policy`.
+fn impulse_trace(
+    params: &crate::env::cartpole::CartPoleParams,
+    policy: impl Fn(&CartPoleState) -> f64,
+) -> (Trace, Trace) {
+    let (mut theta, mut x) = (Vec::new(), Vec::new());
+    run_recovery(params, policy, |k, s, _| {
+        let t = k as f64 * params.dt;
+        theta.push((t, wrap_angle(s.theta).to_degrees()));
+        x.push((t, s.x));
+    });
+    (theta, x)
+}
+
+/// Paper Fig. 8 over seeds: θ(t) and x(t) after the impulse, median and interquartile band of
+/// each cell's learned greedy policies, against the three LQ variants.
+fn impulse_figures(model: &ReportModel, impulse: &[ImpulseRow]) -> Vec<Figure> {
+    let mut theta: Vec<BandSeries> = Vec::new();
+    let mut x: Vec<BandSeries> = Vec::new();
+    for cell in &model.cells {
+        let rows: Vec<&ImpulseRow> = impulse.iter().filter(|r| r.cell_id == cell.id).collect();
+        if rows.is_empty() {
+            continue;
+        }
+        let label = format!("learned, {} (median, IQR)", short(cell));
+        theta.push(BandSeries {
+            label: label.clone(),
+            points: rows
+                .iter()
+                .map(|r| (r.t, r.theta_median, r.theta_q1, r.theta_q3))
+                .collect(),
+        });
+        x.push(BandSeries {
+            label,
+            points: rows
+                .iter()
+                .map(|r| (r.t, r.x_median, r.x_q1, r.x_q3))
+                .collect(),
+        });
+    }
+    for r in &model.lq {
+        let (th, xx) = (&r.theta, &r.x);
+        let line = |t: &[(f64, f64)]| -> Vec<(f64, f64, f64, f64)> {
+            t.iter().map(|&(a, b)| (a, b, b, b)).collect()
+        };
+        theta.push(BandSeries {
+            label: r.label.clone(),
+            points: line(th),
+        });
+        x.push(BandSeries {
+            label: r.label.clone(),
+            points: line(xx),
+        });
+    }
+    let caption = "greedy learned policies alone (no exploration, no supervisor); a run that fell keeps its last state; the LQ controllers alone";
+    vec![
+        Figure {
+            file: "impulse_theta.svg".into(),
+            caption: format!(
+                "Response to a 75°/s impulse: pole angle over seeds (paper Fig. 8); {caption}"
+            ),
+            chart: Chart::Bands {
+                title: "Response to a 75°/s impulse: pole angle (Fig. 8)".into(),
+                x_label: "time (s)".into(),
+                y_label: "θ (degrees)".into(),
+                series: theta,
+                log_y: false,
+                references: vec![(2.0, "±2° band".into()), (-2.0, String::new())],
+            },
+        },
+        Figure {
+            file: "impulse_x.svg".into(),
+            caption: format!("Response to a 75°/s impulse: cart position over seeds; {caption}"),
+            chart: Chart::Bands {
+                title: "Response to a 75°/s impulse: cart position".into(),
+                x_label: "time (s)".into(),
+                y_label: "x (m)".into(),
+                series: x,
+                log_y: false,
+                references: vec![(2.0, "track end".into()), (-2.0, String::new())],
+            },
+        },
+    ]
+}
+
+/// The impulse tolerance toward +θ and −θ of every cell's policies, against the LQ's.
+fn tolerance_figure(model: &ReportModel) -> Vec<Figure> {
+    let analysis = &model.analysis;
+    let mut out = Vec::new();
+    for measure in [Measure::TolerancePos, Measure::ToleranceNeg] {
+        let Some(m) = analysis.measures.iter().position(|&x| x == measure) else {
+            continue;
+        };
+        let cells: Vec<Distribution> = model
+            .cells
+            .iter()
+            .map(|c| Distribution {
+                label: c.id.to_string(),
+                observed: analysis.value_summaries[c.id][m].values.clone(),
+                censored: 0,
+            })
+            .collect();
+        let references = model
+            .lq
+            .iter()
+            .map(|r| {
+                let v = match measure {
+                    Measure::TolerancePos => r.battery.tolerance_pos,
+                    _ => r.battery.tolerance_neg,
+                };
+                (f64::from(v), r.label.clone())
+            })
+            .collect();
+        let title = format!("{} per cell (greedy policies)", capital(measure.label()));
+        out.push(Figure {
+            file: format!("distribution_{}.svg", measure.name()),
+            caption: format!("{title}; dashed: the LQ controllers"),
+            chart: Chart::Distribution {
+                title,
+                y_label: "°/s".into(),
+                horizon: f64::from(crate::control::battery::TOLERANCE_MAX_DEG),
+                cells,
+                references,
+            },
+        });
+    }
+    out
+}
+
+fn capital(s: &str) -> String {
+    super::text::capitalise(s)
+}
+
+/// Paper Fig. 9: the LQ command over the first steps in U after a learned swing-up (the hybrid
+/// run of the median-seed policy of the most supervised cell), against ±force.
+fn entry_figure(
+    experiment: &Experiment,
+    model: &ReportModel,
+    runs: &[RunRecord],
+) -> Option<Figure> {
+    let World::CartPole { lq, .. } = experiment.world() else {
+        return None;
+    };
+    let cell = experiment
         .cells()
         .iter()
         .filter(|c| !c.is_baseline())
@@ -606,142 +1048,47 @@ fn impulse_cell(experiment: &Experiment) -> Option<&Cell> {
                 .total_cmp(&b.supervisor_fraction)
                 .then(b.id.cmp(&a.id))
         })
-        .or_else(|| experiment.cells().first())
-}
-
-/// The median-seed run of the impulse cell: runs ordered by their 5° recovery (never = last),
-/// then by their final evaluation's longest run in U (longer first).
-fn median_run<'r>(
-    experiment: &Experiment,
-    runs: &'r [RunRecord],
-) -> Option<(&'r RunRecord, usize)> {
-    let cell = impulse_cell(experiment)?;
-    let mut mine: Vec<&RunRecord> = runs.iter().filter(|r| r.cell_id == cell.id).collect();
-    mine.sort_by_key(|r| {
-        let c = r.cartpole.unwrap_or_default();
-        (
-            c.recovery_5deg.unwrap_or(u32::MAX),
-            std::cmp::Reverse(c.final_longest_upright),
-            r.replicate,
-        )
+        .or_else(|| experiment.cells().first())?;
+    let mut mine: Vec<&RunRecord> = runs
+        .iter()
+        .filter(|r| {
+            r.cell_id == cell.id && r.cartpole.is_some_and(|c| c.entry_lq_command.is_some())
+        })
+        .collect();
+    mine.sort_by(|a, b| {
+        let v = |r: &RunRecord| r.cartpole.and_then(|c| c.entry_lq_command).unwrap_or(0.0);
+        v(a).total_cmp(&v(b)).then(a.replicate.cmp(&b.replicate))
     });
-    mine.get(mine.len() / 2).map(|r| (*r, cell.id))
-}
-
-type Trace = Vec<(f64, f64)>;
-
-/// One controller's impulse response: its recovery and its θ (degrees) and force traces.
-struct ImpulseTrace {
-    result: ImpulseResult,
-    theta: Trace,
-    force: Trace,
-}
-
-/// The impulse traces of the median-seed learned policy and of each LQ variant.
-fn impulse_traces(experiment: &Experiment, runs: &[RunRecord]) -> Vec<ImpulseTrace> {
-    let World::CartPole { lq, .. } = experiment.world() else {
-        return Vec::new();
-    };
+    let run = mine.get(mine.len() / 2)?;
+    let training = experiment.cartpole_training(cell)?;
+    let q = experiment.replay(cell, run.replicate, |_| {}).policy?;
     let params = experiment.spec().cartpole.params;
-    let mut out = Vec::new();
-    if let Some((run, cell_id)) = median_run(experiment, runs) {
-        let cell = &experiment.cells()[cell_id];
-        let training = experiment
-            .cartpole_training(cell)
-            .expect("a cart-pole experiment");
-        let replay = experiment.replay(cell, run.replicate, |_| {});
-        let q = replay.policy.expect("a cart-pole replay has a policy");
-        let (mut theta, mut force) = (Vec::new(), Vec::new());
-        let recovery = training.recovery(&q, recorder(params.dt, &mut theta, &mut force));
-        let label = format!(
-            "RL greedy policy (cell {}, replicate {}, the median run)",
+    let commands = entry_commands(&params, |s| training.greedy_force(&q, s), lq, 50)?;
+    let dt = params.dt;
+    let series = vec![(
+        format!(
+            "LQ command after a learned swing-up (cell {}, replicate {}, the median run)",
             cell.id, run.replicate
-        );
-        out.push(ImpulseTrace {
-            result: ImpulseResult {
-                lq: None,
-                label,
-                recovery,
-            },
-            theta,
-            force,
-        });
-    }
-    let magnitude = params.force_magnitude;
-    for (variant, label) in [
-        (LqVariant::Clamped, format!("LQ clamped to ±{magnitude} N")),
-        (LqVariant::Unclamped, "LQ unclamped".to_string()),
-        (LqVariant::Nearest, "LQ nearest action".to_string()),
-    ] {
-        let (mut theta, mut force) = (Vec::new(), Vec::new());
-        let recovery = run_recovery(
-            &params,
-            |s| lq.force(s, variant),
-            recorder(params.dt, &mut theta, &mut force),
-        );
-        out.push(ImpulseTrace {
-            result: ImpulseResult {
-                lq: Some(variant),
-                label,
-                recovery,
-            },
-            theta,
-            force,
-        });
-    }
-    out
-}
-
-/// Records θ (degrees) and the force against time.
-fn recorder<'a>(
-    dt: f64,
-    theta: &'a mut Trace,
-    force: &'a mut Trace,
-) -> impl FnMut(usize, &CartPoleState, f64) + 'a {
-    move |k, s, f| {
-        let t = k as f64 * dt;
-        theta.push((t, wrap_angle(s.theta).to_degrees()));
-        force.push((t, f));
-    }
-}
-
-/// Paper Fig. 8 and 9: θ and the force after the impulse, every controller on one chart.
-fn impulse_figures(traces: Vec<ImpulseTrace>) -> Vec<Figure> {
-    if traces.is_empty() {
-        return Vec::new();
-    }
-    let mut theta = Vec::new();
-    let mut force = Vec::new();
-    for t in traces {
-        theta.push((t.result.label.clone(), t.theta));
-        force.push((t.result.label, t.force));
-    }
-    let theta_title = "Response to a 75°/s impulse: pole angle (paper Fig. 8)".to_string();
-    let force_title = "Response to a 75°/s impulse: force applied (paper Fig. 9)".to_string();
-    vec![
-        Figure {
-            file: "impulse_theta.svg".into(),
-            caption: theta_title.clone(),
-            chart: Chart::Lines {
-                title: theta_title,
-                x_label: "time (s)".into(),
-                y_label: "θ (degrees)".into(),
-                series: theta,
-                reference_lines: vec![(2.0, "±2° band".into()), (-2.0, String::new())],
-                legend: LegendPlace::LowerRight,
-            },
+        ),
+        commands
+            .iter()
+            .enumerate()
+            .map(|(k, &u)| (k as f64 * dt, u))
+            .collect(),
+    )];
+    let f = model.meta.force;
+    Some(Figure {
+        file: "entry_command.svg".into(),
+        caption: format!(
+            "The LQ command at entry into U after a learned swing-up (paper Fig. 9): hybrid policy, the learned greedy policy outside U and the unclamped LQ inside; dashed: the ±{f} N the learner may use"
+        ),
+        chart: Chart::Lines {
+            title: "LQ command at entry into U after a learned swing-up (Fig. 9)".into(),
+            x_label: "time since entry into U (s)".into(),
+            y_label: "force (N)".into(),
+            series,
+            reference_lines: vec![(f, format!("±{f} N")), (-f, String::new())],
+            legend: LegendPlace::UpperRight,
         },
-        Figure {
-            file: "impulse_force.svg".into(),
-            caption: force_title.clone(),
-            chart: Chart::Lines {
-                title: force_title,
-                x_label: "time (s)".into(),
-                y_label: "force (N)".into(),
-                series: force,
-                reference_lines: Vec::new(),
-                legend: LegendPlace::UpperRight,
-            },
-        },
-    ]
+    })
 }

@@ -7,7 +7,7 @@ use plotters::prelude::*;
 
 use crate::error::{Error, Result};
 
-use super::model::{BandSeries, Chart, Distribution, LegendPlace};
+use super::model::{BandSeries, Chart, Distribution, LegendPlace, MapArrow};
 
 /// The palette (Tableau 10), in series order.
 pub const PALETTE: [RGBColor; 8] = [
@@ -74,13 +74,22 @@ pub fn svg(chart: &Chart) -> Result<String> {
             x_label,
             y_label,
             series,
-        } => band_chart(title, x_label, y_label, series),
+            log_y,
+            references,
+        } => band_chart(title, x_label, y_label, series, *log_y, references),
         Chart::Distribution {
             title,
             y_label,
             horizon,
             cells,
-        } => distribution_chart(title, y_label, *horizon, cells),
+            references,
+        } => distribution_chart(title, y_label, *horizon, cells, references),
+        Chart::Map {
+            title,
+            rows,
+            path,
+            arrows,
+        } => map_chart(title, rows, path, arrows),
         Chart::HeatMap {
             title,
             x_name,
@@ -143,52 +152,29 @@ fn bounds(series: &[BandSeries]) -> (f64, f64, f64, f64) {
     (x0, x1, y0 - pad, y1 + pad)
 }
 
-/// Lines with bands, e.g. learning curves (paper Fig. 3/4, 6/7).
-fn band_chart(title: &str, x_label: &str, y_label: &str, series: &[BandSeries]) -> Result<String> {
-    render(|root| {
-        let (x0, x1, y0, y1) = bounds(series);
-        let mut chart = ChartBuilder::on(root)
-            .caption(title, (FONT, 22))
-            .margin(16)
-            .x_label_area_size(48)
-            .y_label_area_size(70)
-            .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(fail("the chart"))?;
-        chart
-            .configure_mesh()
-            .x_desc(x_label)
-            .y_desc(y_label)
-            .label_style((FONT, 14))
-            .x_label_formatter(&|x| tick(*x))
-            .y_labels(12)
-            .y_label_formatter(&|y| tick(*y))
-            .draw()
-            .map_err(fail("the axes"))?;
-        for (i, s) in series.iter().enumerate() {
+/// Draws the bands, lines and dashed reference lines of a band chart onto `$chart` (a macro:
+/// linear and logarithmic charts have different coordinate types).
+macro_rules! draw_bands {
+    ($chart:expr, $series:expr, $references:expr, $x0:expr, $x1:expr, $positive:expr) => {
+        for (i, s) in $series.iter().enumerate() {
             let color = PALETTE[i % PALETTE.len()];
-            let banded = || {
-                s.points
-                    .iter()
-                    .filter(|p| p.2.is_finite() && p.3.is_finite())
-            };
+            let shown = |v: f64| v.is_finite() && (!$positive || v > 0.0);
+            let banded = || s.points.iter().filter(|p| shown(p.2) && shown(p.3));
             let band: Vec<(f64, f64)> = banded()
                 .map(|p| (p.0, p.3))
                 .chain(banded().rev().map(|p| (p.0, p.2)))
                 .collect();
             if band.len() >= 3 {
-                chart
+                $chart
                     .draw_series(std::iter::once(Polygon::new(
                         band,
                         color.mix(0.22).filled(),
                     )))
                     .map_err(fail("a band"))?;
             }
-            chart
+            $chart
                 .draw_series(LineSeries::new(
-                    s.points
-                        .iter()
-                        .filter(|p| p.1.is_finite())
-                        .map(|p| (p.0, p.1)),
+                    s.points.iter().filter(|p| shown(p.1)).map(|p| (p.0, p.1)),
                     color.stroke_width(2),
                 ))
                 .map_err(fail("a line"))?
@@ -197,7 +183,90 @@ fn band_chart(title: &str, x_label: &str, y_label: &str, series: &[BandSeries]) 
                     PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(3))
                 });
         }
-        draw_legend!(chart, SeriesLabelPosition::UpperRight, 14);
+        for (y, label) in $references {
+            let (y, label) = (*y, label.as_str());
+            let grey = RGBColor(90, 90, 90);
+            let drawn = $chart
+                .draw_series(DashedLineSeries::new(
+                    vec![($x0, y), ($x1, y)],
+                    6,
+                    4,
+                    grey.stroke_width(1),
+                ))
+                .map_err(fail("a reference line"))?;
+            if !label.is_empty() {
+                drawn.label(label).legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 24, y)], grey.stroke_width(1))
+                });
+            }
+        }
+    };
+}
+
+/// Lines with bands, e.g. learning curves (paper Fig. 3/4, 6/7), on a linear or a logarithmic
+/// y axis, with dashed reference lines (L*, a band).
+fn band_chart(
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[BandSeries],
+    log_y: bool,
+    references: &[(f64, String)],
+) -> Result<String> {
+    render(|root| {
+        let (x0, x1, mut y0, mut y1) = bounds(series);
+        for (y, _) in references {
+            y0 = y0.min(*y);
+            y1 = y1.max(*y);
+        }
+        let builder = || {
+            let mut b = ChartBuilder::on(root);
+            b.caption(title, (FONT, 22))
+                .margin(16)
+                .x_label_area_size(48)
+                .y_label_area_size(70);
+            b
+        };
+        if log_y {
+            let lo = series
+                .iter()
+                .flat_map(|s| s.points.iter().flat_map(|p| [p.1, p.2]))
+                .chain(references.iter().map(|r| r.0))
+                .filter(|v| v.is_finite() && *v > 0.0)
+                .fold(f64::INFINITY, f64::min);
+            let lo = if lo.is_finite() { lo * 0.8 } else { 1.0 };
+            let hi = (y1.max(lo * 10.0)) * 1.25;
+            let mut chart = builder()
+                .build_cartesian_2d(x0..x1, (lo..hi).log_scale())
+                .map_err(fail("the chart"))?;
+            chart
+                .configure_mesh()
+                .x_desc(x_label)
+                .y_desc(format!("{y_label} (log scale)"))
+                .label_style((FONT, 14))
+                .x_label_formatter(&|x| tick(*x))
+                .y_label_formatter(&|y| tick(*y))
+                .draw()
+                .map_err(fail("the axes"))?;
+            draw_bands!(chart, series, references, x0, x1, true);
+            draw_legend!(chart, SeriesLabelPosition::UpperRight, 14);
+        } else {
+            let mut chart = builder()
+                .build_cartesian_2d(x0..x1, y0..y1)
+                .map_err(fail("the chart"))?;
+            chart
+                .configure_mesh()
+                .x_desc(x_label)
+                .y_desc(y_label)
+                .label_style((FONT, 14))
+                .x_label_formatter(&|x| tick(*x))
+                .y_labels(12)
+                .y_label_formatter(&|y| tick(*y))
+                .draw()
+                .map_err(fail("the axes"))?;
+            draw_bands!(chart, series, references, x0, x1, false);
+            draw_legend!(chart, SeriesLabelPosition::UpperRight, 14);
+        }
         Ok(())
     })
 }
@@ -209,6 +278,7 @@ fn distribution_chart(
     y_label: &str,
     horizon: f64,
     cells: &[Distribution],
+    references: &[(f64, String)],
 ) -> Result<String> {
     use crate::stats::quantile;
     render(|root| {
@@ -290,6 +360,24 @@ fn distribution_chart(
                     ),
                 ])
                 .map_err(fail("whiskers"))?;
+        }
+        for (i, (y, label)) in references.iter().enumerate() {
+            let color = PALETTE[(cells.len() + i) % PALETTE.len()];
+            chart
+                .draw_series(DashedLineSeries::new(
+                    vec![
+                        (SegmentValue::Exact(0), *y),
+                        (SegmentValue::Exact(cells.len()), *y),
+                    ],
+                    6,
+                    4,
+                    color.stroke_width(2),
+                ))
+                .map_err(fail("a reference line"))?
+                .label(format!("{label}: {}", tick(*y)))
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(2))
+                });
         }
         // A legend explaining the glyphs.
         chart
@@ -487,6 +575,120 @@ fn line_chart(
                 });
         }
         draw_legend!(chart, legend, 14);
+        Ok(())
+    })
+}
+
+/// The grid map: free cells light, walls dark, S and G labelled, one optimal path as a line
+/// through the cell centres, and each waypoint as an arrow in its advised direction.
+fn map_chart(
+    title: &str,
+    rows: &[String],
+    path: &[(usize, usize)],
+    arrows: &[MapArrow],
+) -> Result<String> {
+    use crate::env::gridworld::Action;
+    let n_rows = rows.len().max(1) as i32;
+    let n_cols = rows.iter().map(|r| r.len()).max().unwrap_or(1).max(1) as i32;
+    let (width, height) = SIZE;
+    let cell = ((width as i32 - 60) / n_cols).min((height as i32 - 90) / n_rows);
+    let left = (width as i32 - cell * n_cols) / 2;
+    let top = 60;
+    let centre = |r: usize, c: usize| {
+        (
+            left + c as i32 * cell + cell / 2,
+            top + r as i32 * cell + cell / 2,
+        )
+    };
+    render(|root| {
+        root.draw(&Text::new(
+            title.to_string(),
+            (left, 20),
+            (FONT, 22).into_font(),
+        ))
+        .map_err(fail("the title"))?;
+        for (r, row) in rows.iter().enumerate() {
+            for (c, ch) in row.chars().enumerate() {
+                let (x, y) = (left + c as i32 * cell, top + r as i32 * cell);
+                let fill = if ch == '#' {
+                    RGBColor(90, 90, 90)
+                } else {
+                    RGBColor(250, 246, 220)
+                };
+                root.draw(&Rectangle::new(
+                    [(x, y), (x + cell, y + cell)],
+                    fill.filled(),
+                ))
+                .map_err(fail("a cell"))?;
+                root.draw(&Rectangle::new(
+                    [(x, y), (x + cell, y + cell)],
+                    RGBColor(200, 200, 200).stroke_width(1),
+                ))
+                .map_err(fail("a cell border"))?;
+                if ch == 'S' || ch == 'G' {
+                    let (cx, cy) = centre(r, c);
+                    root.draw(&Text::new(
+                        ch.to_string(),
+                        (cx - cell / 6, cy - cell / 4),
+                        (FONT, cell / 2).into_font().color(&BLACK),
+                    ))
+                    .map_err(fail("a label"))?;
+                }
+            }
+        }
+        let small = (FONT, 12).into_font();
+        for r in 0..n_rows {
+            root.draw(&Text::new(
+                r.to_string(),
+                (left - 18, top + r * cell + cell / 2 - 6),
+                small.clone(),
+            ))
+            .map_err(fail("a row label"))?;
+        }
+        for c in 0..n_cols {
+            root.draw(&Text::new(
+                c.to_string(),
+                (left + c * cell + cell / 2 - 4, top - 16),
+                small.clone(),
+            ))
+            .map_err(fail("a column label"))?;
+        }
+        let line: Vec<(i32, i32)> = path.iter().map(|&(r, c)| centre(r, c)).collect();
+        root.draw(&PathElement::new(line, PALETTE[0].stroke_width(4)))
+            .map_err(fail("the path"))?;
+        for a in arrows {
+            let (cx, cy) = centre(a.row, a.col);
+            let (dx, dy) = match a.action {
+                Action::Up => (0, -1),
+                Action::Down => (0, 1),
+                Action::Right => (1, 0),
+                Action::Left => (-1, 0),
+            };
+            let len = cell * 2 / 5;
+            let tip = (cx + dx * len, cy + dy * len);
+            let tail = (cx - dx * len, cy - dy * len);
+            let red = PALETTE[3];
+            root.draw(&PathElement::new(vec![tail, tip], red.stroke_width(4)))
+                .map_err(fail("an arrow"))?;
+            let head = cell / 6;
+            let (px, py) = (-dy, dx);
+            root.draw(&Polygon::new(
+                vec![
+                    (tip.0 + dx * head, tip.1 + dy * head),
+                    (tip.0 + px * head, tip.1 + py * head),
+                    (tip.0 - px * head, tip.1 - py * head),
+                ],
+                red.filled(),
+            ))
+            .map_err(fail("an arrowhead"))?;
+        }
+        let legend_y = top + n_rows * cell + 8;
+        root.draw(&Text::new(
+            "blue: one optimal path; red arrows: waypoints and their advised action; grey: walls",
+            (left, legend_y),
+            (FONT, 14).into_font(),
+        ))
+        .map_err(fail("the legend"))?;
         Ok(())
     })
 }

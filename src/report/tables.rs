@@ -1,9 +1,7 @@
 //! summary.csv and comparisons.csv, rendered from the [`ReportModel`].
 
-use serde::Serialize;
-
 use crate::error::Result;
-use crate::format::{csv_bytes, csv_records, num};
+use crate::format::{csv_bytes, num};
 use crate::named::Named;
 use crate::sweep::Cell;
 use crate::sweep::outputs::{axis_columns, cell_fields};
@@ -23,12 +21,15 @@ fn triple(i: &Interval) -> [String; 3] {
     [num(i.value), num(i.lo), num(i.hi)]
 }
 
+const EMPTY3: [&str; 3] = ["", "", ""];
+
 /// The bytes of summary.csv: one row per cell; the e_conv family unprefixed, the other metrics
-/// prefixed with their name.
+/// and the measures prefixed with their name.
 pub fn summary_csv(model: &ReportModel) -> Result<Vec<u8>> {
     let analysis = &model.analysis;
+    let task = model.meta.task;
     let mut header: Vec<String> = vec!["cell_id".into()];
-    header.extend(axis_columns().map(String::from));
+    header.extend(axis_columns(task).map(String::from));
     header.push("role".into());
     for (m, metric) in analysis.metrics.iter().enumerate() {
         let p = if m == 0 {
@@ -51,9 +52,20 @@ pub fn summary_csv(model: &ReportModel) -> Result<Vec<u8>> {
             header.push(format!("{p}{family}_hi"));
         }
     }
+    for measure in &analysis.measures {
+        let p = measure.name();
+        header.push(format!("{p}_n"));
+        for family in ["mean", "median"] {
+            header.push(format!("{p}_{family}"));
+            header.push(format!("{p}_{family}_lo"));
+            header.push(format!("{p}_{family}_hi"));
+        }
+        header.push(format!("{p}_q1"));
+        header.push(format!("{p}_q3"));
+    }
     let rows = model.cells.iter().map(|cell| {
         let mut row = vec![cell.id.to_string()];
-        row.extend(cell_fields(cell));
+        row.extend(cell_fields(task, cell));
         row.push(role(cell).into());
         for s in &analysis.summaries[cell.id] {
             row.push(s.n.to_string());
@@ -62,99 +74,29 @@ pub fn summary_csv(model: &ReportModel) -> Result<Vec<u8>> {
                 row.extend(triple(i));
             }
         }
+        for s in &analysis.value_summaries[cell.id] {
+            row.push(s.n.to_string());
+            row.extend(triple(&s.mean));
+            row.extend(triple(&s.median));
+            row.push(num(s.q1));
+            row.push(num(s.q3));
+        }
         row
     });
     csv_bytes(&header, rows)
 }
 
-/// One row of comparisons.csv: a supervised cell against its baseline on one metric.
-#[derive(Debug, Serialize)]
-struct ComparisonRow {
-    cell_id: usize,
-    epsilon: String,
-    alpha: String,
-    gamma: String,
-    supervisor_fraction: String,
-    waypoints: String,
-    baseline_id: usize,
-    metric: &'static str,
-    n_pairs: u64,
-    delta_median: String,
-    delta_median_lo: String,
-    delta_median_hi: String,
-    delta_rmst: String,
-    delta_rmst_lo: String,
-    delta_rmst_hi: String,
-    prob_improvement: String,
-    prob_improvement_lo: String,
-    prob_improvement_hi: String,
-    logrank_chi2: String,
-    logrank_p: String,
-    welch_p: String,
-    p_holm: String,
-    seeds_for_80pct_power: Option<u64>,
-    note: String,
-}
-
-/// The bytes of comparisons.csv: one row per supervised cell and metric.
+/// The bytes of comparisons.csv: one row per supervised cell and metric against its baseline,
+/// time-to-event metrics (`kind = time_to_event`) then value measures (`kind = value`).
 pub fn comparisons_csv(model: &ReportModel) -> Result<Vec<u8>> {
-    let rows: Vec<ComparisonRow> = model
-        .analysis
-        .comparisons
-        .iter()
-        .map(|c| {
-            let cell = &model.cells[c.cell_id];
-            let [epsilon, alpha, gamma, supervisor_fraction, waypoints]: [String; 5] =
-                cell_fields(cell).try_into().expect("five axes");
-            let [delta_median, delta_median_lo, delta_median_hi] = triple(&c.delta_median);
-            let [delta_rmst, delta_rmst_lo, delta_rmst_hi] = triple(&c.delta_rmst);
-            let [prob_improvement, prob_improvement_lo, prob_improvement_hi] =
-                triple(&c.prob_improvement);
-            ComparisonRow {
-                cell_id: c.cell_id,
-                epsilon,
-                alpha,
-                gamma,
-                supervisor_fraction,
-                waypoints,
-                baseline_id: c.baseline_id,
-                metric: c.metric.name(),
-                n_pairs: c.n_pairs,
-                delta_median,
-                delta_median_lo,
-                delta_median_hi,
-                delta_rmst,
-                delta_rmst_lo,
-                delta_rmst_hi,
-                prob_improvement,
-                prob_improvement_lo,
-                prob_improvement_hi,
-                logrank_chi2: num(c.logrank_chi2),
-                logrank_p: num(c.logrank_p),
-                welch_p: num(c.welch_p),
-                p_holm: num(c.p_holm),
-                seeds_for_80pct_power: c.seeds_for_80pct_power,
-                note: c.note.clone().unwrap_or_default(),
-            }
-        })
-        .collect();
-    if rows.is_empty() {
-        // serde writes the header with the first row; an empty table still gets its header.
-        return csv_bytes(&ComparisonRow::HEADER, std::iter::empty());
-    }
-    csv_records(&rows)
-}
-
-impl ComparisonRow {
-    const HEADER: [&'static str; 24] = [
-        "cell_id",
-        "epsilon",
-        "alpha",
-        "gamma",
-        "supervisor_fraction",
-        "waypoints",
+    let analysis = &model.analysis;
+    let task = model.meta.task;
+    let mut header: Vec<&str> = vec!["cell_id"];
+    header.extend(axis_columns(task));
+    header.extend([
         "baseline_id",
         "metric",
+        "kind",
         "n_pairs",
         "delta_median",
         "delta_median_lo",
@@ -162,6 +104,9 @@ impl ComparisonRow {
         "delta_rmst",
         "delta_rmst_lo",
         "delta_rmst_hi",
+        "delta_mean",
+        "delta_mean_lo",
+        "delta_mean_hi",
         "prob_improvement",
         "prob_improvement_lo",
         "prob_improvement_hi",
@@ -171,46 +116,63 @@ impl ComparisonRow {
         "p_holm",
         "seeds_for_80pct_power",
         "note",
-    ];
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_empty_table_header_matches_the_rows() {
-        let row = ComparisonRow {
-            cell_id: 1,
-            epsilon: String::new(),
-            alpha: String::new(),
-            gamma: String::new(),
-            supervisor_fraction: String::new(),
-            waypoints: String::new(),
-            baseline_id: 0,
-            metric: "e_conv",
-            n_pairs: 0,
-            delta_median: String::new(),
-            delta_median_lo: String::new(),
-            delta_median_hi: String::new(),
-            delta_rmst: String::new(),
-            delta_rmst_lo: String::new(),
-            delta_rmst_hi: String::new(),
-            prob_improvement: String::new(),
-            prob_improvement_lo: String::new(),
-            prob_improvement_hi: String::new(),
-            logrank_chi2: String::new(),
-            logrank_p: String::new(),
-            welch_p: String::new(),
-            p_holm: String::new(),
-            seeds_for_80pct_power: None,
-            note: String::new(),
-        };
-        let bytes = csv_records(&[row]).unwrap();
-        let text = String::from_utf8(bytes).unwrap();
-        assert_eq!(
-            text.lines().next().unwrap(),
-            ComparisonRow::HEADER.join(",")
+    ]);
+    let start = |cell_id: usize, baseline_id: usize, metric: &str, kind: &str, n: u64| {
+        let mut row = vec![cell_id.to_string()];
+        row.extend(cell_fields(task, &model.cells[cell_id]));
+        row.extend([
+            baseline_id.to_string(),
+            metric.to_string(),
+            kind.to_string(),
+            n.to_string(),
+        ]);
+        row
+    };
+    let mut rows = Vec::new();
+    for c in &analysis.comparisons {
+        let mut row = start(
+            c.cell_id,
+            c.baseline_id,
+            c.metric.name(),
+            "time_to_event",
+            c.n_pairs,
         );
+        row.extend(triple(&c.delta_median));
+        row.extend(triple(&c.delta_rmst));
+        row.extend(EMPTY3.map(String::from));
+        row.extend(triple(&c.prob_improvement));
+        row.extend([
+            num(c.logrank_chi2),
+            num(c.logrank_p),
+            num(c.welch_p),
+            num(c.p_holm),
+            c.seeds_for_80pct_power
+                .map_or(String::new(), |n| n.to_string()),
+            c.note.clone().unwrap_or_default(),
+        ]);
+        rows.push(row);
     }
+    for c in &analysis.value_comparisons {
+        let mut row = start(
+            c.cell_id,
+            c.baseline_id,
+            c.measure.name(),
+            "value",
+            c.n_pairs,
+        );
+        row.extend(EMPTY3.map(String::from));
+        row.extend(EMPTY3.map(String::from));
+        row.extend(triple(&c.delta_mean));
+        row.extend(triple(&c.prob_improvement));
+        row.extend([
+            String::new(),
+            String::new(),
+            num(c.welch_p),
+            num(c.p_holm),
+            String::new(),
+            c.note.clone().unwrap_or_default(),
+        ]);
+        rows.push(row);
+    }
+    csv_bytes(&header, rows)
 }

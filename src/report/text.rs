@@ -1,6 +1,6 @@
 //! How numbers read in prose and Markdown tables.
 
-use super::analysis::Interval;
+use super::interval::Interval;
 
 /// A number for prose: integers without decimals, others with `decimals`.
 pub fn fmt(v: f64, decimals: usize) -> String {

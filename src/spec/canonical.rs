@@ -49,6 +49,9 @@ pub fn encode(spec: &Spec) -> String {
     line("agent.q_init", number(a.params.q_init));
     line("agent.supervisor_fraction", number(a.supervisor_fraction));
     line("agent.bootstrap", string(a.bootstrap.name()));
+    if let Some(k) = a.advice_episodes {
+        line("agent.advice_episodes", k.to_string());
+    }
     for (axis, values) in spec.axes.iter() {
         let value = match values {
             AxisValues::Numbers(v) => numbers(v),
@@ -88,7 +91,17 @@ pub fn encode(spec: &Spec) -> String {
                 .cartpole()
                 .map_or(0, |t| spec.cartpole_max_steps(t));
             line("cartpole.max_steps", max_steps.to_string());
-            line("cartpole.eval_every", c.eval_every.to_string());
+            let task = spec.task.cartpole().expect("a cart-pole task");
+            line(
+                "cartpole.eval_every",
+                spec.cartpole_eval_every(task).to_string(),
+            );
+            line("cartpole.eval_starts", c.eval_starts.to_string());
+            line("cartpole.boxes", string(c.boxes.name()));
+            line(
+                "cartpole.start_theta_dot_deg",
+                number(c.start_theta_dot_deg),
+            );
             for (key, v) in [
                 ("cart_mass", p.cart_mass),
                 ("pole_mass", p.pole_mass),

@@ -27,7 +27,7 @@ use std::path::Path;
 
 use crate::agent::AgentParams;
 use crate::control::lq::{LqDesign, LqWeights, design};
-use crate::env::boxes::{BalanceEdges, Boxes, SwingUpEdges};
+use crate::env::boxes::{BalanceEdges, Boxes, BoxesPreset, SwingUpEdges};
 use crate::env::cartpole::CartPoleParams;
 use crate::env::gridworld::GridMap;
 use crate::error::{Diagnostic, Diagnostics};
@@ -91,6 +91,8 @@ pub struct AgentSpec {
     pub supervisor_fraction: f64,
     /// Bootstrap rule at advised states (grid world).
     pub bootstrap: Bootstrap,
+    /// Advice in the first this many episodes only, then withdrawn; `None` = throughout.
+    pub advice_episodes: Option<u32>,
 }
 
 /// A dimension a sweep can vary. Cells vary in this order, the last fastest.
@@ -104,15 +106,21 @@ pub enum Axis {
     Gamma,
     /// Supervisor fraction f.
     SupervisorFraction,
+    /// Episodes with advice before it is withdrawn.
+    AdviceEpisodes,
     /// Waypoint set (grid world).
     Waypoints,
+    /// Box layout (cart-pole).
+    Boxes,
 }
 crate::named!(Axis, "axis", {
     Epsilon => "epsilon",
     Alpha => "alpha",
     Gamma => "gamma",
     SupervisorFraction => "supervisor_fraction",
+    AdviceEpisodes => "advice_episodes",
     Waypoints => "waypoints",
+    Boxes => "boxes",
 });
 
 impl Axis {
@@ -121,19 +129,52 @@ impl Axis {
         match self {
             Axis::Epsilon | Axis::Gamma | Axis::SupervisorFraction => Some(UNIT),
             Axis::Alpha => Some(LEARNING_RATE),
-            Axis::Waypoints => None,
+            Axis::AdviceEpisodes => Some(table::NON_NEGATIVE),
+            Axis::Waypoints | Axis::Boxes => None,
         }
     }
 
-    /// The `[agent]` value a numeric axis takes when it is not swept.
+    /// The axes of `task`'s cells, in order: the columns of every table that lists cells.
+    pub fn for_task(task: Task) -> &'static [Axis] {
+        match task {
+            Task::Gridworld => &[
+                Axis::Epsilon,
+                Axis::Alpha,
+                Axis::Gamma,
+                Axis::SupervisorFraction,
+                Axis::AdviceEpisodes,
+                Axis::Waypoints,
+            ],
+            _ => &[
+                Axis::Epsilon,
+                Axis::Alpha,
+                Axis::Gamma,
+                Axis::SupervisorFraction,
+                Axis::AdviceEpisodes,
+                Axis::Boxes,
+            ],
+        }
+    }
+
+    /// The `[agent]` value a numeric axis takes when it is not swept (NaN: none).
     pub fn agent_value(self, agent: &AgentSpec) -> f64 {
         match self {
             Axis::Epsilon => agent.params.epsilon,
             Axis::Alpha => agent.params.alpha,
             Axis::Gamma => agent.params.gamma,
             Axis::SupervisorFraction => agent.supervisor_fraction,
-            Axis::Waypoints => f64::NAN,
+            Axis::AdviceEpisodes => agent.advice_episodes.map_or(f64::NAN, f64::from),
+            Axis::Waypoints | Axis::Boxes => f64::NAN,
         }
+    }
+
+    /// Whether the axis varies the learner's parameters (a supervised cell's baseline shares
+    /// them), as opposed to the supervision (f, waypoints, advice episodes).
+    pub fn shared_with_baseline(self) -> bool {
+        matches!(
+            self,
+            Axis::Epsilon | Axis::Alpha | Axis::Gamma | Axis::Boxes
+        )
     }
 }
 
@@ -230,8 +271,14 @@ pub struct CartPoleSpec {
     pub params: CartPoleParams,
     /// Episode length limit (task default when not given).
     pub max_steps: Option<u32>,
-    /// Greedy evaluation every this many episodes.
-    pub eval_every: u32,
+    /// Greedy evaluation every this many episodes (task default when not given).
+    pub eval_every: Option<u32>,
+    /// Fixed starts of each greedy evaluation.
+    pub eval_starts: u32,
+    /// The box layout of every cell unless the `boxes` axis sweeps it.
+    pub boxes: BoxesPreset,
+    /// Balance task: half width of the uniform θ̇ at a training episode's start (°/s).
+    pub start_theta_dot_deg: f64,
     /// Balancing-region edges.
     pub balance: BalanceEdges,
     /// Swing-up-region edges.
@@ -239,9 +286,15 @@ pub struct CartPoleSpec {
 }
 
 impl CartPoleSpec {
-    /// The discretiser (edges were validated when the spec was read).
-    pub fn boxes(&self) -> Boxes {
-        Boxes::new(&self.balance, &self.swingup).expect("edges validated by the spec reader")
+    /// The discretiser of `preset`: the spec's own balancing edges for the preset it names (they
+    /// default to the preset's), the preset's for another; the swing-up edges always the spec's.
+    pub fn boxes(&self, preset: BoxesPreset) -> Boxes {
+        let balance = if preset == self.boxes {
+            self.balance.clone()
+        } else {
+            BalanceEdges::preset(preset)
+        };
+        Boxes::new(&balance, &self.swingup).expect("edges validated by the spec reader")
     }
 }
 
@@ -373,6 +426,7 @@ impl Spec {
                 params: Task::Gridworld.default_agent(),
                 supervisor_fraction: 1.0,
                 bootstrap: Bootstrap::AdviceConsistent,
+                advice_episodes: None,
             },
             axes: Axes::default(),
             gridworld: GridSpec {
@@ -385,7 +439,10 @@ impl Spec {
             cartpole: CartPoleSpec {
                 params: CartPoleParams::default(),
                 max_steps: None,
-                eval_every: 100,
+                eval_every: None,
+                eval_starts: 10,
+                boxes: BoxesPreset::Default,
+                start_theta_dot_deg: 0.0,
                 balance: BalanceEdges::default(),
                 swingup: SwingUpEdges::default(),
             },
@@ -464,6 +521,13 @@ impl Spec {
     /// The episode length limit of the spec's task.
     pub fn cartpole_max_steps(&self, task: CartPoleTask) -> u32 {
         self.cartpole.max_steps.unwrap_or(task.default_max_steps())
+    }
+
+    /// The evaluation period of the spec's task.
+    pub fn cartpole_eval_every(&self, task: CartPoleTask) -> u32 {
+        self.cartpole
+            .eval_every
+            .unwrap_or(task.default_eval_every())
     }
 
     /// The LQ design of the spec's cart-pole and weights; a failure is reported at `[lq]`.

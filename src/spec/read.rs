@@ -260,6 +260,18 @@ fn edges(t: &mut TableHelper<'_>, c: &mut Collector<'_>, key: &str, target: &mut
 
 fn read_cartpole(mut t: TableHelper<'_>, c: &mut Collector<'_>, spec: &mut Spec) {
     let cp = &mut spec.cartpole;
+    t.set_name(c, "boxes", &mut cp.boxes);
+    cp.balance = crate::env::boxes::BalanceEdges::preset(cp.boxes);
+    if let Some(v) = t.int_in(c, "eval_every", COUNT) {
+        cp.eval_every = Some(v as u32);
+    }
+    t.set_u32(c, "eval_starts", &mut cp.eval_starts, 1..=1_000);
+    t.set_in(
+        c,
+        "start_theta_dot_deg",
+        &mut cp.start_theta_dot_deg,
+        NON_NEGATIVE,
+    );
     let p = &mut cp.params;
     t.set_name(c, "friction", &mut p.friction);
     t.set_name(c, "integrator", &mut p.integrator);
@@ -275,7 +287,6 @@ fn read_cartpole(mut t: TableHelper<'_>, c: &mut Collector<'_>, spec: &mut Spec)
     if let Some(v) = t.int_in(c, "max_steps", COUNT) {
         cp.max_steps = Some(v as u32);
     }
-    t.set_u32(c, "eval_every", &mut cp.eval_every, COUNT);
 
     let mut b = t.table(c, "balance", Section::Cartpole);
     edges(&mut b, c, "x", &mut cp.balance.x);

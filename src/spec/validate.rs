@@ -13,6 +13,56 @@ pub(super) fn validate(c: &mut Collector<'_>, spec: &Spec) {
     axes(c, spec);
     waypoints(c, spec);
     edges(c, spec);
+    cartpole(c, spec);
+}
+
+fn cartpole(c: &mut Collector<'_>, spec: &Spec) {
+    let Some(task) = spec.task.cartpole() else {
+        if let Some(loc) = c.spans.get("sweep.boxes") {
+            c.error(
+                Section::Sweep,
+                loc,
+                "sweep.boxes: box layouts are the cart-pole's; the grid world has none",
+            );
+        }
+        return;
+    };
+    let every = spec.cartpole_eval_every(task);
+    if every > spec.episodes {
+        let loc = c.spans.first_of(&["cartpole.eval_every", "episodes"]);
+        c.error(
+            Section::Cartpole,
+            loc,
+            format!(
+                "cartpole.eval_every: {every} is more than the {} episodes of the budget; no evaluation would run",
+                spec.episodes
+            ),
+        );
+    }
+    if let Some(names) = spec.axes.names(Axis::Boxes) {
+        for (i, name) in names.iter().enumerate() {
+            if <crate::env::boxes::BoxesPreset as Named>::from_name(name).is_none() {
+                let loc = c
+                    .spans
+                    .first_of(&[&format!("sweep.boxes[{i}]"), "sweep.boxes"]);
+                c.error(
+                    Section::Sweep,
+                    loc,
+                    format!(
+                        "sweep.boxes: unknown box layout {name:?} (expected {})",
+                        <crate::env::boxes::BoxesPreset as Named>::expected()
+                    ),
+                );
+            }
+        }
+        if let Some(loc) = c.spans.get("cartpole.balance") {
+            c.error(
+                Section::Cartpole,
+                loc,
+                "cartpole.balance: edges cannot be given while sweep.boxes sweeps the box layouts",
+            );
+        }
+    }
 }
 
 /// Why `name` cannot be a directory name under `reports/`, if it cannot.
@@ -59,6 +109,35 @@ fn name(c: &mut Collector<'_>, spec: &Spec) {
 }
 
 fn axes(c: &mut Collector<'_>, spec: &Spec) {
+    let episodes = f64::from(spec.episodes);
+    if let Some(k) = spec.agent.advice_episodes
+        && k > spec.episodes
+    {
+        let loc = c.spans.first_of(&["agent.advice_episodes"]);
+        c.error(
+            Section::Agent,
+            loc,
+            format!(
+                "agent.advice_episodes: {k} is more than the {} episodes of the budget",
+                spec.episodes
+            ),
+        );
+    }
+    if let Some(values) = spec.axes.numbers(Axis::AdviceEpisodes) {
+        for (i, &k) in values.iter().enumerate() {
+            if k.fract() != 0.0 || k > episodes {
+                let loc = c.spans.first_of(&[&format!("sweep.advice_episodes[{i}]")]);
+                c.error(
+                    Section::Sweep,
+                    loc,
+                    format!(
+                        "sweep.advice_episodes: {k} is not a whole number of episodes in 0..={}",
+                        spec.episodes
+                    ),
+                );
+            }
+        }
+    }
     for (axis, values) in spec.axes.iter() {
         let field = format!("sweep.{}", axis.name());
         if values.is_empty() {

@@ -2,6 +2,7 @@
 
 use std::fmt::Write as _;
 
+use crate::env::boxes::BoxesPreset;
 use crate::named::Named;
 use crate::spec::{Axis, Spec, Task};
 
@@ -21,6 +22,10 @@ pub struct Cell {
     pub supervisor_fraction: f64,
     /// Waypoint set (grid world, f > 0 only).
     pub waypoints: Option<String>,
+    /// Advice in the first this many episodes only (f > 0 only); `None` = throughout.
+    pub advice_episodes: Option<u32>,
+    /// Box layout (cart-pole only).
+    pub boxes: Option<BoxesPreset>,
 }
 
 impl Cell {
@@ -29,21 +34,27 @@ impl Cell {
         self.supervisor_fraction == 0.0
     }
 
-    /// The value of a numeric `axis` (NaN for the waypoints axis).
+    /// The value of a numeric `axis` (NaN for an axis of names, or advice throughout).
     pub fn number(&self, axis: Axis) -> f64 {
         match axis {
             Axis::Epsilon => self.epsilon,
             Axis::Alpha => self.alpha,
             Axis::Gamma => self.gamma,
             Axis::SupervisorFraction => self.supervisor_fraction,
-            Axis::Waypoints => f64::NAN,
+            Axis::AdviceEpisodes => self.advice_episodes.map_or(f64::NAN, f64::from),
+            Axis::Waypoints | Axis::Boxes => f64::NAN,
         }
     }
 
-    /// The value of `axis` as text, as CSV columns and labels show it (empty: no waypoints).
+    /// The value of `axis` as text, as CSV columns and labels show it (empty: no waypoints, or
+    /// advice throughout).
     pub fn value_text(&self, axis: Axis) -> String {
         match axis {
             Axis::Waypoints => self.waypoints.clone().unwrap_or_default(),
+            Axis::Boxes => self.boxes.map_or(String::new(), |b| b.name().to_string()),
+            Axis::AdviceEpisodes => self
+                .advice_episodes
+                .map_or(String::new(), |k| k.to_string()),
             numeric => self.number(numeric).to_string(),
         }
     }
@@ -62,6 +73,13 @@ impl Cell {
             self.supervisor_fraction,
             self.waypoints.as_deref().unwrap_or("none")
         );
+        // Later parameters are appended only where they exist, so earlier cells keep their key.
+        if let Some(b) = self.boxes {
+            let _ = write!(s, ";boxes={}", b.name());
+        }
+        if let Some(k) = self.advice_episodes {
+            let _ = write!(s, ";advice_episodes={k}");
+        }
         s
     }
 
@@ -71,6 +89,7 @@ impl Cell {
             id: usize::MAX,
             supervisor_fraction: 0.0,
             waypoints: None,
+            advice_episodes: None,
             ..self.clone()
         }
     }
@@ -78,17 +97,23 @@ impl Cell {
     /// Whether `other` has the same values (ids aside).
     pub fn same_values(&self, other: &Cell) -> bool {
         Axis::ALL.iter().all(|&a| match a {
-            Axis::Waypoints => self.waypoints == other.waypoints,
+            Axis::Waypoints | Axis::Boxes | Axis::AdviceEpisodes => {
+                self.value_text(a) == other.value_text(a)
+            }
             numeric => self.number(numeric) == other.number(numeric),
         })
     }
 
-    /// Whether `baseline` is this cell's baseline: f = 0 and the same ε, α and γ.
+    /// Whether `baseline` is this cell's baseline: f = 0 and the same ε, α, γ and boxes.
     pub fn has_baseline(&self, baseline: &Cell) -> bool {
         baseline.is_baseline()
-            && [Axis::Epsilon, Axis::Alpha, Axis::Gamma]
+            && Axis::ALL
                 .iter()
-                .all(|&a| self.number(a) == baseline.number(a))
+                .filter(|a| a.shared_with_baseline())
+                .all(|&a| match a {
+                    Axis::Boxes => self.boxes == baseline.boxes,
+                    numeric => self.number(numeric) == baseline.number(numeric),
+                })
     }
 
     /// A short label for tables and legends, e.g. `ε=0.1 α=1 γ=0.95 f=1 paper`.
@@ -99,6 +124,12 @@ impl Cell {
         );
         if let Some(w) = &self.waypoints {
             let _ = write!(s, " {w}");
+        }
+        if let Some(k) = self.advice_episodes {
+            let _ = write!(s, " advice for {k} episodes");
+        }
+        if let Some(b) = self.boxes.filter(|b| *b != BoxesPreset::Default) {
+            let _ = write!(s, " {b} boxes");
         }
         s
     }
@@ -119,6 +150,21 @@ pub fn expand(spec: &Spec) -> Vec<Cell> {
         numbers(Axis::Gamma),
         numbers(Axis::SupervisorFraction),
     );
+    let advice_episodes: Vec<Option<u32>> = spec.axes.numbers(Axis::AdviceEpisodes).map_or_else(
+        || vec![spec.agent.advice_episodes],
+        |v| v.iter().map(|&k| Some(k as u32)).collect(),
+    );
+    let boxes: Vec<Option<BoxesPreset>> = match spec.task {
+        Task::Gridworld => vec![None],
+        _ => spec.axes.names(Axis::Boxes).map_or_else(
+            || vec![Some(spec.cartpole.boxes)],
+            |v| {
+                v.iter()
+                    .map(|n| <BoxesPreset as Named>::from_name(n))
+                    .collect()
+            },
+        ),
+    };
     let waypoint_sets: Vec<Option<String>> = match spec.task {
         Task::Gridworld => spec
             .axes
@@ -139,23 +185,31 @@ pub fn expand(spec: &Spec) -> Vec<Cell> {
             cells.push(Cell { id, ..cell });
         }
     };
+    // Axis order, the last varying fastest: ε, α, γ, f, advice episodes, waypoints, boxes.
     for &epsilon in &epsilons {
         for &alpha in &alphas {
             for &gamma in &gammas {
                 for &f in &fractions {
-                    for w in &waypoint_sets {
-                        let cell = Cell {
-                            id: 0,
-                            epsilon,
-                            alpha,
-                            gamma,
-                            supervisor_fraction: f,
-                            waypoints: if f > 0.0 { w.clone() } else { None },
-                        };
-                        if !cell.is_baseline() {
-                            push(cell.baseline(), &mut cells);
+                    for &k in &advice_episodes {
+                        for w in &waypoint_sets {
+                            for &b in &boxes {
+                                let supervised = f > 0.0;
+                                let cell = Cell {
+                                    id: 0,
+                                    epsilon,
+                                    alpha,
+                                    gamma,
+                                    supervisor_fraction: f,
+                                    waypoints: if supervised { w.clone() } else { None },
+                                    advice_episodes: if supervised { k } else { None },
+                                    boxes: b,
+                                };
+                                if !cell.is_baseline() {
+                                    push(cell.baseline(), &mut cells);
+                                }
+                                push(cell, &mut cells);
+                            }
                         }
-                        push(cell, &mut cells);
                     }
                 }
             }

@@ -10,38 +10,64 @@ use std::collections::BTreeMap;
 
 use statrs::distribution::{ContinuousCDF, StudentsT};
 
-/// Block layout of a curve: `episodes` split into blocks of `block` consecutive episodes.
+/// Block layout of a curve: its `items` (training episodes, or evaluations) split into blocks
+/// of `block` consecutive items.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct CurveLayout {
-    /// Episodes per block (the last block may be shorter).
+    /// Items per block (the last block may be shorter).
     pub block: u32,
     /// Number of blocks (≤ `curve_points`).
     pub blocks: u32,
-    /// Episodes in the budget.
-    pub episodes: u32,
+    /// Items in the budget.
+    pub items: u32,
+    /// Episodes per item (1, or the evaluation period).
+    pub episodes_per_item: u32,
+    /// What one item's value is divided by to give the curve's value (1, or the evaluation's
+    /// number of starts for a score).
+    pub divisor: u32,
 }
 
 impl CurveLayout {
-    /// The layout for `episodes` at no more than `curve_points` blocks.
+    /// The layout of a per-episode curve over `episodes` at no more than `curve_points` blocks.
     pub fn new(episodes: u32, curve_points: u32) -> Self {
-        let block = episodes.div_ceil(curve_points.max(1)).max(1);
+        CurveLayout::of_items(episodes, curve_points, 1, 1)
+    }
+
+    /// The layout of `items` values, item i at episode i·`episodes_per_item`, each divided by
+    /// `divisor`.
+    pub fn of_items(items: u32, curve_points: u32, episodes_per_item: u32, divisor: u32) -> Self {
+        let block = items.div_ceil(curve_points.max(1)).max(1);
         CurveLayout {
             block,
-            blocks: episodes.div_ceil(block),
-            episodes,
+            blocks: items.div_ceil(block),
+            items,
+            episodes_per_item,
+            divisor,
         }
     }
 
-    /// First and last episode (1-based, inclusive) of block `b`.
-    pub fn episodes_of(&self, b: u32) -> (u32, u32) {
+    /// First and last item (1-based, inclusive) of block `b`.
+    fn items_of(&self, b: u32) -> (u32, u32) {
         let first = b * self.block + 1;
-        (first, ((b + 1) * self.block).min(self.episodes))
+        (first, ((b + 1) * self.block).min(self.items))
     }
 
-    /// Number of episodes in block `b`.
+    /// First and last episode (1-based, inclusive) of block `b`: for evaluations, the episodes
+    /// after which the block's first and last evaluation ran.
+    pub fn episodes_of(&self, b: u32) -> (u32, u32) {
+        let (first, last) = self.items_of(b);
+        let k = self.episodes_per_item;
+        if k == 1 {
+            (first, last)
+        } else {
+            (first * k, last * k)
+        }
+    }
+
+    /// What block `b`'s sum is divided by to give its mean: its items × the divisor.
     pub fn len_of(&self, b: u32) -> u32 {
-        let (first, last) = self.episodes_of(b);
-        last + 1 - first
+        let (first, last) = self.items_of(b);
+        (last + 1 - first) * self.divisor
     }
 }
 
@@ -214,6 +240,11 @@ mod tests {
         assert_eq!((l.block, l.blocks), (6, 167));
         assert_eq!(l.episodes_of(166), (997, 1001));
         assert_eq!(l.len_of(166), 5);
+        // 500 evaluations every 100 episodes, scores of 10 starts, at 200 points.
+        let e = CurveLayout::of_items(500, 200, 100, 10);
+        assert_eq!((e.block, e.blocks), (3, 167));
+        assert_eq!(e.episodes_of(0), (100, 300));
+        assert_eq!(e.len_of(0), 30);
     }
 
     #[test]

@@ -15,11 +15,12 @@ use super::lock::{Lock, Mode};
 use super::shard::Shard;
 
 /// The names srl writes at the top of a sweep directory.
-pub const SWEEP_FILES: [&str; 12] = [
+pub const SWEEP_FILES: [&str; 13] = [
     "spec.toml",
     "ledger.jsonl",
     "runs.csv",
     "curves.csv",
+    "impulse.csv",
     "curves_runs.csv",
     "manifest.json",
     "summary.csv",

@@ -7,7 +7,7 @@ use std::sync::atomic::AtomicBool;
 
 use crate::agent::{AgentParams, QTable};
 use crate::control::lq::LqController;
-use crate::env::boxes::Boxes;
+use crate::env::boxes::{Boxes, BoxesPreset};
 use crate::env::gridworld::GridWorld;
 use crate::error::Diagnostics;
 use crate::seed::{RunSeeds, stable_key};
@@ -28,12 +28,12 @@ pub enum World {
         /// Per-state advice of each waypoint set, by name.
         advice: BTreeMap<String, Vec<u8>>,
     },
-    /// The cart-pole, its discretisation and the LQ supervisor.
+    /// The cart-pole, its discretisations and the LQ supervisor.
     CartPole {
         /// Which task.
         task: CartPoleTask,
-        /// The boxes.
-        boxes: Boxes,
+        /// The boxes of each layout the cells use.
+        boxes: BTreeMap<BoxesPreset, Boxes>,
         /// The LQ controller designed for the spec's cart-pole and weights.
         lq: LqController,
     },
@@ -55,6 +55,8 @@ pub struct Replay {
     pub record: RunRecord,
     /// The final cart-pole Q-table (the greedy policy the tests use).
     pub policy: Option<QTable<3>>,
+    /// Cart-pole: θ (degrees) and x (m) after the 75°/s impulse, state by state.
+    pub impulse_trace: Option<Vec<(f32, f32)>>,
 }
 
 /// A finished sweep run: its metrics and block-mean learning curves.
@@ -64,6 +66,8 @@ pub struct FinishedRun {
     pub record: RunRecord,
     /// One curve of block sums per curve metric of the task.
     pub curves: Vec<Vec<u64>>,
+    /// Cart-pole: θ (degrees) and x (m) after the 75°/s impulse, state by state.
+    pub impulse_trace: Option<Vec<(f32, f32)>>,
 }
 
 /// Everything a sweep needs to run any replicate of any cell.
@@ -106,9 +110,14 @@ impl Experiment {
             }
             Some(task) => {
                 let design = spec.lq_design()?;
+                let boxes = cells
+                    .iter()
+                    .filter_map(|c| c.boxes)
+                    .map(|b| (b, spec.cartpole.boxes(b)))
+                    .collect();
                 World::CartPole {
                     task,
-                    boxes: spec.cartpole.boxes(),
+                    boxes,
                     lq: LqController::new(&design, spec.cartpole.params.force_magnitude),
                 }
             }
@@ -160,13 +169,38 @@ impl Experiment {
     pub fn curve_metrics(&self) -> &'static [CurveMetric] {
         match self.spec.task {
             Task::Gridworld => &[CurveMetric::Steps],
-            _ => &[CurveMetric::StepsUpright, CurveMetric::LongestUpright],
+            _ => &[
+                CurveMetric::EvalScore,
+                CurveMetric::StepsUpright,
+                CurveMetric::LongestUpright,
+            ],
         }
     }
 
-    /// The block layout of the learning curves.
-    pub fn curve_layout(&self) -> CurveLayout {
-        CurveLayout::new(self.spec.episodes, self.spec.curve_points)
+    /// The block layout of `metric`'s curve.
+    pub fn curve_layout(&self, metric: CurveMetric) -> CurveLayout {
+        let spec = &self.spec;
+        match (metric.per_evaluation(), spec.task.cartpole()) {
+            (true, Some(task)) => {
+                let every = spec.cartpole_eval_every(task);
+                CurveLayout::of_items(
+                    spec.episodes / every,
+                    spec.curve_points,
+                    every,
+                    spec.cartpole.eval_starts,
+                )
+            }
+            _ => CurveLayout::new(spec.episodes, spec.curve_points),
+        }
+    }
+
+    /// The horizon of `e_conv` in episodes: the budget for the grid world, the last evaluation
+    /// that can start a window of 10 for the cart-pole (SPEC §4).
+    pub fn conv_horizon(&self) -> u32 {
+        match self.cells.first().and_then(|c| self.cartpole_training(c)) {
+            Some(t) => t.conv_horizon(),
+            None => self.spec.episodes,
+        }
     }
 
     fn agent(&self, cell: &Cell) -> AgentParams {
@@ -197,6 +231,7 @@ impl Experiment {
             max_steps: g.max_steps,
             eval_max_steps: g.eval_max_steps,
             bootstrap: self.spec.agent.bootstrap,
+            advice_episodes: cell.advice_episodes,
         })
     }
 
@@ -205,16 +240,21 @@ impl Experiment {
         let World::CartPole { task, boxes, lq } = &self.world else {
             return None;
         };
+        let cp = &self.spec.cartpole;
         Some(CartPoleTraining {
-            params: self.spec.cartpole.params,
-            boxes,
+            params: cp.params,
+            boxes: boxes.get(&cell.boxes.unwrap_or_default())?,
             task: *task,
             agent: self.agent(cell),
             supervisor: if cell.is_baseline() { None } else { Some(*lq) },
             supervisor_fraction: cell.supervisor_fraction,
+            lq: *lq,
             episodes: self.spec.episodes,
             max_steps: self.spec.cartpole_max_steps(*task),
-            eval_every: self.spec.cartpole.eval_every,
+            eval_every: self.spec.cartpole_eval_every(*task),
+            eval_starts: cp.eval_starts,
+            advice_episodes: cell.advice_episodes,
+            start_theta_dot: cp.start_theta_dot_deg.to_radians(),
         })
     }
 
@@ -251,6 +291,7 @@ impl Experiment {
             cartpole: None,
         };
         let mut policy = None;
+        let mut impulse_trace = None;
         if let Some(training) = self.grid_training(cell) {
             let outcome = training.run_until(&seeds, abandon, |e| on_episode(Episode::Grid(e)))?;
             record.e_conv = outcome.e_conv;
@@ -262,38 +303,53 @@ impl Experiment {
             record.e_conv = outcome.e_conv;
             record.e_find = outcome.e_find;
             record.total_steps = outcome.total_steps;
+            let b = &outcome.battery;
             record.cartpole = Some(CartPoleRecord {
-                recovery_2deg: outcome.recovery.steps_2deg,
-                recovery_5deg: outcome.recovery.steps_5deg,
-                perturbation_failed: outcome.recovery.failed,
-                final_steps_upright: outcome.final_evaluation.steps_upright,
-                final_longest_upright: outcome.final_evaluation.longest_upright,
+                auc: outcome.auc,
+                final_score: outcome.final_score,
+                balance_steps: b.balance_steps,
+                impulse_failed: b.impulse.failed,
+                catch_steps: b.impulse.catch,
+                recovery_2deg: b.impulse.steps_2deg,
+                recovery_5deg: b.impulse.steps_5deg,
+                tolerance_pos: b.tolerance_pos,
+                tolerance_neg: b.tolerance_neg,
+                swingup_steps_upright: b.swingup_steps_upright,
+                entry_lq_command: outcome.entry_lq_command,
             });
             policy = Some(q);
+            impulse_trace = Some(outcome.impulse_trace);
         }
-        Some(Replay { record, policy })
+        Some(Replay {
+            record,
+            policy,
+            impulse_trace,
+        })
     }
 
     /// Runs `run_id` as a sweep does: its metrics and its block-sum learning curves; `None` when
     /// `abandon` was set before it finished.
     pub fn run(&self, run_id: u64, abandon: &AtomicBool) -> Option<FinishedRun> {
         let (cell, replicate) = self.locate(run_id);
-        let layout = self.curve_layout();
         let mut curves: Vec<CurveAccumulator> = self
             .curve_metrics()
             .iter()
-            .map(|_| CurveAccumulator::new(layout))
+            .map(|&m| CurveAccumulator::new(self.curve_layout(m)))
             .collect();
         let replay = self.replay_until(cell, replicate, abandon, |episode| match episode {
             Episode::Grid(e) => curves[0].push(e.steps),
             Episode::CartPole(e) => {
-                curves[0].push(e.training.steps_upright);
-                curves[1].push(e.training.longest_upright);
+                if let Some(evaluation) = e.evaluation {
+                    curves[0].push(evaluation.successes);
+                }
+                curves[1].push(e.training.steps_upright);
+                curves[2].push(e.training.longest_upright);
             }
         })?;
         Some(FinishedRun {
             record: replay.record,
             curves: curves.into_iter().map(CurveAccumulator::finish).collect(),
+            impulse_trace: replay.impulse_trace,
         })
     }
 }

@@ -17,7 +17,7 @@ use super::dir::SweepDir;
 use super::experiment::Experiment;
 use super::ledger::LedgerEntry;
 use super::lock::host_name;
-use super::outputs::{curves_csv, curves_runs_csv, runs_csv};
+use super::outputs::{curves_csv, curves_runs_csv, impulse_csv, runs_csv};
 use super::record::RunRecord;
 
 /// Timing of one invocation, for manifest.json.
@@ -41,10 +41,10 @@ pub struct Timing {
 #[derive(Debug)]
 pub struct Collection {
     records: Vec<Option<RunRecord>>,
-    histograms: Vec<BlockHistogram>,
+    histograms: Vec<Vec<BlockHistogram>>,
     curves: Option<Vec<(RunRecord, Vec<Vec<u64>>)>>,
+    traces: Vec<Vec<Vec<(f32, f32)>>>,
     metrics: usize,
-    blocks: usize,
     env_steps: u64,
     runs: u64,
 }
@@ -53,17 +53,19 @@ impl Collection {
     /// An empty collection for `experiment`; `keep_curves` keeps every run's curve (for
     /// `--save-curves`).
     pub fn new(experiment: &Experiment, keep_curves: bool) -> Self {
-        let metrics = experiment.curve_metrics().len();
-        let blocks = experiment.curve_layout().blocks as usize;
+        let metrics = experiment.curve_metrics();
+        let histograms = experiment
+            .cells()
+            .iter()
+            .flat_map(|_| metrics.iter())
+            .map(|&m| vec![BlockHistogram::default(); experiment.curve_layout(m).blocks as usize])
+            .collect();
         Collection {
             records: vec![None; experiment.n_runs() as usize],
-            histograms: vec![
-                BlockHistogram::default();
-                experiment.cells().len() * metrics * blocks
-            ],
+            histograms,
             curves: keep_curves.then(Vec::new),
-            metrics,
-            blocks,
+            traces: vec![Vec::new(); experiment.cells().len()],
+            metrics: metrics.len(),
             env_steps: 0,
             runs: 0,
         }
@@ -73,10 +75,13 @@ impl Collection {
     pub fn add(&mut self, entry: LedgerEntry) {
         let r = entry.record;
         for (m, curve) in entry.curves.iter().enumerate() {
-            let base = (r.cell_id * self.metrics + m) * self.blocks;
-            for (b, &sum) in curve.iter().enumerate() {
-                self.histograms[base + b].add(sum);
+            let blocks = &mut self.histograms[r.cell_id * self.metrics + m];
+            for (block, &sum) in blocks.iter_mut().zip(curve) {
+                block.add(sum);
             }
+        }
+        if let Some(trace) = entry.impulse {
+            self.traces[r.cell_id].push(trace);
         }
         self.env_steps += r.total_steps;
         self.runs += 1;
@@ -139,6 +144,14 @@ pub fn finalize(
     if let Some(curves) = &mut collection.curves {
         curves.sort_by_key(|(r, _)| r.run_id);
         write("curves_runs.csv", &curves_runs_csv(experiment, curves)?)?;
+    }
+    if experiment.spec().task.cartpole().is_some() {
+        // Quantiles per step: the order in which the traces arrived does not matter.
+        let dt = experiment.spec().cartpole.params.dt;
+        write(
+            "impulse.csv",
+            &impulse_csv(experiment, &collection.traces, dt)?,
+        )?;
     }
     write("manifest.json", pretty(manifest).as_bytes())
 }

@@ -29,6 +29,9 @@ pub struct LedgerEntry {
     pub record: RunRecord,
     /// One curve of block sums per curve metric.
     pub curves: Vec<Vec<u64>>,
+    /// Cart-pole: θ (degrees) and x (m) after the 75°/s impulse, state by state.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub impulse: Option<Vec<(f32, f32)>>,
 }
 
 impl LedgerEntry {
@@ -38,6 +41,7 @@ impl LedgerEntry {
             spec_hash: spec_hash.to_string(),
             record: run.record,
             curves: run.curves,
+            impulse: run.impulse_trace,
         }
     }
 
@@ -113,18 +117,26 @@ impl<'a> Expectation<'a> {
         if r.cartpole.is_some() != spec.task.cartpole().is_some() {
             return Some("cartpole: the record's metrics are not of this spec's task".into());
         }
-        let layout = e.curve_layout();
-        let shape_ok = entry.curves.len() == e.curve_metrics().len()
+        let metrics = e.curve_metrics();
+        let shape_ok = entry.curves.len() == metrics.len()
             && entry
                 .curves
                 .iter()
-                .all(|c| c.len() == layout.blocks as usize);
+                .zip(metrics)
+                .all(|(c, &m)| c.len() == e.curve_layout(m).blocks as usize);
         if !shape_ok {
             return Some(format!(
                 "curves: expected {} curves of {} blocks",
-                e.curve_metrics().len(),
-                layout.blocks
+                metrics.len(),
+                metrics
+                    .iter()
+                    .map(|&m| e.curve_layout(m).blocks.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
             ));
+        }
+        if entry.impulse.is_some() != spec.task.cartpole().is_some() {
+            return Some("impulse: the record's impulse trace does not match the task".into());
         }
         None
     }

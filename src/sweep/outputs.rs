@@ -5,21 +5,24 @@
 use crate::error::Result;
 use crate::format::{csv_bytes, num, opt};
 use crate::named::Named;
-use crate::spec::Axis;
+use crate::spec::{Axis, Task};
 
 use super::cell::Cell;
 use super::curve::BlockHistogram;
 use super::experiment::Experiment;
 use super::record::RunRecord;
 
-/// The swept values of a cell as CSV fields, in [`Axis`] order.
-pub fn cell_fields(cell: &Cell) -> Vec<String> {
-    Axis::ALL.iter().map(|&a| cell.value_text(a)).collect()
+/// The values of a cell of `task` as CSV fields, in [`Axis::for_task`] order.
+pub fn cell_fields(task: Task, cell: &Cell) -> Vec<String> {
+    Axis::for_task(task)
+        .iter()
+        .map(|&a| cell.value_text(a))
+        .collect()
 }
 
-/// The [`Axis`] column names.
-pub fn axis_columns() -> impl Iterator<Item = &'static str> {
-    Axis::ALL.iter().map(|a| a.name())
+/// The axis column names of `task`.
+pub fn axis_columns(task: Task) -> impl Iterator<Item = &'static str> {
+    Axis::for_task(task).iter().map(|a| a.name())
 }
 
 /// The columns of `runs.csv` for grid-world and cart-pole sweeps.
@@ -32,18 +35,24 @@ const RUN_COLUMNS: [&str; 7] = [
     "e_find",
     "total_steps",
 ];
-const CARTPOLE_COLUMNS: [&str; 5] = [
+const CARTPOLE_COLUMNS: [&str; 11] = [
+    "auc",
+    "final_score",
+    "balance_steps",
+    "impulse_failed",
+    "catch_steps",
     "recovery_2deg",
     "recovery_5deg",
-    "perturbation_failed",
-    "final_steps_upright",
-    "final_longest_upright",
+    "tolerance_pos",
+    "tolerance_neg",
+    "swingup_steps_upright",
+    "entry_lq_command",
 ];
 
 /// The header of `runs.csv`.
 pub fn runs_header(experiment: &Experiment) -> Vec<&'static str> {
     let mut header: Vec<&str> = vec!["run_id", "cell_id", "task"];
-    header.extend(axis_columns());
+    header.extend(axis_columns(experiment.spec().task));
     header.extend(RUN_COLUMNS);
     if experiment.spec().task.cartpole().is_some() {
         header.extend(CARTPOLE_COLUMNS);
@@ -59,7 +68,10 @@ pub fn run_row(experiment: &Experiment, r: &RunRecord) -> Vec<String> {
         r.cell_id.to_string(),
         task.to_string(),
     ];
-    row.extend(cell_fields(&experiment.cells()[r.cell_id]));
+    row.extend(cell_fields(
+        experiment.spec().task,
+        &experiment.cells()[r.cell_id],
+    ));
     row.extend([
         r.replicate.to_string(),
         r.seed.to_string(),
@@ -71,11 +83,17 @@ pub fn run_row(experiment: &Experiment, r: &RunRecord) -> Vec<String> {
     ]);
     if let Some(c) = &r.cartpole {
         row.extend([
+            num(c.auc),
+            num(c.final_score),
+            num(c.balance_steps),
+            u8::from(c.impulse_failed).to_string(),
+            opt(c.catch_steps),
             opt(c.recovery_2deg),
             opt(c.recovery_5deg),
-            u8::from(c.perturbation_failed).to_string(),
-            c.final_steps_upright.to_string(),
-            c.final_longest_upright.to_string(),
+            c.tolerance_pos.to_string(),
+            c.tolerance_neg.to_string(),
+            c.swingup_steps_upright.to_string(),
+            c.entry_lq_command.map_or(String::new(), num),
         ]);
     }
     row
@@ -93,14 +111,14 @@ pub fn runs_csv<'r>(
 /// The confidence level of the learning-curve bands in `curves.csv`.
 pub const CURVE_CONFIDENCE: f64 = 0.95;
 
-/// The bytes of `curves.csv` from the per-(cell, metric, block) histograms of block sums
-/// (indexed `(cell × metrics + metric) × blocks + block`): per block, the distribution over runs
-/// of the runs' block means — n, mean with its 95% t-interval, median and quartiles (type 7).
-pub fn curves_csv(experiment: &Experiment, histograms: &[BlockHistogram]) -> Result<Vec<u8>> {
-    let layout = experiment.curve_layout();
+/// The bytes of `curves.csv` from the histograms of block sums, one list of blocks per (cell,
+/// metric) indexed `cell × metrics + metric`: per block, the distribution over runs of the runs'
+/// block means — n, mean with its 95% t-interval, median and quartiles (type 7).
+pub fn curves_csv(experiment: &Experiment, histograms: &[Vec<BlockHistogram>]) -> Result<Vec<u8>> {
     let metrics = experiment.curve_metrics();
+    let task = experiment.spec().task;
     let mut header: Vec<&str> = vec!["cell_id"];
-    header.extend(axis_columns());
+    header.extend(axis_columns(task));
     header.extend([
         "metric",
         "block",
@@ -116,15 +134,16 @@ pub fn curves_csv(experiment: &Experiment, histograms: &[BlockHistogram]) -> Res
     ]);
     let mut rows = Vec::new();
     for cell in experiment.cells() {
-        for (m, metric) in metrics.iter().enumerate() {
+        for (m, &metric) in metrics.iter().enumerate() {
+            let layout = experiment.curve_layout(metric);
             for b in 0..layout.blocks {
-                let index = (cell.id * metrics.len() + m) * layout.blocks as usize + b as usize;
-                let Some(s) = histograms[index].summary(layout.len_of(b), CURVE_CONFIDENCE) else {
+                let blocks = &histograms[cell.id * metrics.len() + m];
+                let Some(s) = blocks[b as usize].summary(layout.len_of(b), CURVE_CONFIDENCE) else {
                     continue;
                 };
                 let (first, last) = layout.episodes_of(b);
                 let mut row = vec![cell.id.to_string()];
-                row.extend(cell_fields(cell));
+                row.extend(cell_fields(task, cell));
                 row.extend([
                     metric.name().to_string(),
                     b.to_string(),
@@ -151,7 +170,6 @@ pub fn curves_runs_csv(
     experiment: &Experiment,
     runs: &[(RunRecord, Vec<Vec<u64>>)],
 ) -> Result<Vec<u8>> {
-    let layout = experiment.curve_layout();
     let metrics = experiment.curve_metrics();
     let header = [
         "run_id",
@@ -165,7 +183,8 @@ pub fn curves_runs_csv(
     ];
     let mut rows = Vec::new();
     for (record, curves) in runs {
-        for (m, metric) in metrics.iter().enumerate() {
+        for (m, &metric) in metrics.iter().enumerate() {
+            let layout = experiment.curve_layout(metric);
             for (b, &sum) in curves.get(m).into_iter().flatten().enumerate() {
                 let b = b as u32;
                 let (first, last) = layout.episodes_of(b);
@@ -180,6 +199,71 @@ pub fn curves_runs_csv(
                     num(sum as f64 / f64::from(layout.len_of(b))),
                 ]);
             }
+        }
+    }
+    csv_bytes(&header, rows)
+}
+
+/// The bytes of `impulse.csv` (cart-pole): per cell and step after the 75°/s impulse, the
+/// median and quartiles over the runs' final greedy policies of θ (degrees) and x (m). A run
+/// that failed keeps its last state (past 15°) from then on; `alive` counts the runs that had
+/// not failed by that step. `traces[cell]` holds the cell's runs' traces.
+pub fn impulse_csv(
+    experiment: &Experiment,
+    traces: &[Vec<Vec<(f32, f32)>>],
+    dt: f64,
+) -> Result<Vec<u8>> {
+    let task = experiment.spec().task;
+    let mut header: Vec<&str> = vec!["cell_id"];
+    header.extend(axis_columns(task));
+    header.extend([
+        "step",
+        "t",
+        "n",
+        "alive",
+        "theta_median",
+        "theta_q1",
+        "theta_q3",
+        "x_median",
+        "x_q1",
+        "x_q3",
+    ]);
+    let steps = crate::control::recovery::RECOVERY_STEPS;
+    let mut rows = Vec::new();
+    for (cell, runs) in experiment.cells().iter().zip(traces) {
+        if runs.is_empty() {
+            continue;
+        }
+        for k in 0..=steps {
+            let mut theta = Vec::with_capacity(runs.len());
+            let mut x = Vec::with_capacity(runs.len());
+            let mut alive = 0;
+            for trace in runs {
+                let Some(&(th, xx)) = trace.get(k).or(trace.last()) else {
+                    continue;
+                };
+                alive += usize::from(k + 1 < trace.len() || trace.len() == steps + 1);
+                theta.push(f64::from(th));
+                x.push(f64::from(xx));
+            }
+            theta.sort_by(f64::total_cmp);
+            x.sort_by(f64::total_cmp);
+            let q = |v: &[f64], p: f64| num(crate::stats::quantile(v, p));
+            let mut row = vec![cell.id.to_string()];
+            row.extend(cell_fields(task, cell));
+            row.extend([
+                k.to_string(),
+                num(k as f64 * dt),
+                theta.len().to_string(),
+                alive.to_string(),
+                q(&theta, 0.5),
+                q(&theta, 0.25),
+                q(&theta, 0.75),
+                q(&x, 0.5),
+                q(&x, 0.25),
+                q(&x, 0.75),
+            ]);
+            rows.push(row);
         }
     }
     csv_bytes(&header, rows)
