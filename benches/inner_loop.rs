@@ -15,7 +15,7 @@ use srl::env::cartpole::{CartPoleParams, CartPoleState};
 use srl::env::gridworld::{GridMap, GridWorld};
 use srl::seed::{RunSeeds, stable_key};
 use srl::supervisor::WaypointSet;
-use srl::train::{Bootstrap, CartPoleTask, CartPoleTraining, GridTraining};
+use srl::train::{Streams, Bootstrap, CartPoleTask, CartPoleTraining, GridTraining};
 
 /// Runs `episode` on fresh learners (a new one every `episodes_per_learner`) until `iters`
 /// steps were taken; returns the time scaled to exactly `iters` steps.
@@ -64,6 +64,7 @@ fn gridworld(c: &mut Criterion) {
             eval_max_steps: 200,
             bootstrap: Bootstrap::AdviceConsistent,
             advice_episodes: None,
+            streams: Streams::PerRun,
         };
         let key = stable_key(name);
         group.bench_function(name, |b| {

@@ -5,12 +5,14 @@ use std::time::SystemTime;
 
 use crate::error::{Error, Result};
 
-/// A float as CSV text: shortest round-trip form, empty for NaN.
+/// A float as a table field: Rust's shortest round-trip form, always with a `.0` or an
+/// exponent (`26.0`, `0.1`, `1e-7`), so a column keeps one dtype and every reader recovers the
+/// exact value; empty for NaN (undefined).
 pub fn num(v: f64) -> String {
     if v.is_nan() {
         String::new()
     } else {
-        v.to_string()
+        format!("{v:?}")
     }
 }
 
@@ -113,5 +115,8 @@ mod tests {
         assert_eq!(opt(Some(3)), "3");
         assert_eq!(num(f64::NAN), "");
         assert_eq!(num(0.1 + 0.2), "0.30000000000000004");
+        assert_eq!(num(26.0), "26.0");
+        assert_eq!(num(1e-7), "1e-7");
+        assert_eq!(num(1.5e300), "1.5e300");
     }
 }

@@ -46,6 +46,7 @@
 //!     eval_max_steps: 200,
 //!     bootstrap: Bootstrap::AdviceConsistent,
 //!     advice_episodes: None,
+//!     streams: Default::default(),
 //! };
 //! let outcome = training.run(&RunSeeds::derive(1, 0, stable_key("example")), |_| {});
 //! assert!(outcome.e_find.is_some());

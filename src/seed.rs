@@ -91,6 +91,23 @@ impl RunSeeds {
         }
     }
 
+    /// The generator of `stream` restarted for episode `episode`: `mix(stream seed, episode)`.
+    /// With it, two runs of one replicate draw the same numbers at the start of every episode,
+    /// however far apart the earlier episodes took them (an alternative pairing scheme).
+    pub fn episode_rng(&self, stream: Stream, episode: u32) -> SrlRng {
+        let base = self.rng_seed(stream);
+        SrlRng::seed_from_u64(mix(base, u64::from(episode)))
+    }
+
+    fn rng_seed(&self, stream: Stream) -> u64 {
+        match stream {
+            Stream::Environment => self.environment,
+            Stream::Exploration => self.exploration,
+            Stream::Supervisor => self.supervisor,
+            Stream::Evaluation => self.evaluation,
+        }
+    }
+
     /// Builds the generator of one stream.
     pub fn rng(&self, stream: Stream) -> SrlRng {
         let seed = match stream {

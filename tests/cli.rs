@@ -343,7 +343,7 @@ fn train_reproduces_a_sweep_run_exactly() {
         .unwrap()
         .split(',')
         .collect();
-    assert_eq!((row[1], row[6], row[9]), ("1", "1", "7"));
+    assert_eq!((row[1], row[6], row[9]), ("1", "1.0", "7"));
     let text = String::from_utf8(
         srl()
             .args([

@@ -5,7 +5,7 @@ use srl::agent::AgentParams;
 use srl::env::gridworld::{GridMap, GridWorld};
 use srl::seed::{RunSeeds, stable_key};
 use srl::supervisor::WaypointSet;
-use srl::train::{Bootstrap, GridOutcome, GridTraining};
+use srl::train::{Streams, Bootstrap, GridOutcome, GridTraining};
 
 fn training<'a>(world: &'a GridWorld, advice: &'a [u8], f: f64) -> GridTraining<'a> {
     GridTraining {
@@ -18,6 +18,7 @@ fn training<'a>(world: &'a GridWorld, advice: &'a [u8], f: f64) -> GridTraining<
         eval_max_steps: 200,
         bootstrap: Bootstrap::AdviceConsistent,
         advice_episodes: None,
+        streams: Streams::PerRun,
     }
 }
 

@@ -118,7 +118,10 @@ fn a_sweep_ends_with_its_report_and_the_columns_are_there() {
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
     assert_eq!(json["bootstrap"]["resamples"], 10_000);
-    assert!(json["bootstrap"]["seed"].is_u64());
+    // Seeds are strings: JavaScript and jq round 64-bit integers.
+    let seed = json["bootstrap"]["seed"].as_str().unwrap();
+    assert!(seed.parse::<u64>().is_ok(), "{seed}");
+    assert!(json["master_seed"].as_str().unwrap().parse::<u64>().is_ok());
     assert_eq!(
         json["cells"][0]["metrics"]["e_conv"]["km_median"]["interval"],
         "Brookmeyer-Crowley, log-log pointwise bands"

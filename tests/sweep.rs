@@ -519,5 +519,5 @@ fn manifest_records_the_run() {
     }
     assert_eq!(m["jobs"], 2);
     assert_eq!(m["runs_completed"], 40);
-    assert_eq!(m["master_seed"], 7);
+    assert_eq!(m["master_seed"], "7");
 }

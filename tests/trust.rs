@@ -393,8 +393,8 @@ fn every_shipped_spec_hash_is_pinned() {
     // Changing one of these is a visible, value-breaking decision: the canonical encoding
     // (src/spec/canonical.rs) or a shipped spec changed.
     let pinned = [
-        ("cartpole-balance.toml", "d7125de32e707bf5"),
-        ("cartpole-swingup.toml", "7c14c4313116029c"),
+        ("cartpole-balance.toml", "3a6f8ab7191e7ba3"),
+        ("cartpole-swingup.toml", "7f915a91ab6fee32"),
         ("epsilon.toml", "e349cf4c386aa159"),
         ("smoke.toml", "823d4a85b3ee9a14"),
         ("supervisor_fraction.toml", "c393174df3bd87ce"),
@@ -443,24 +443,24 @@ fn report_checks_runs_csv_before_computing() {
             .join("\n")
             + "\n")
     };
-    // runs.csv columns: run_id,cell_id,task,epsilon,alpha,gamma,supervisor_fraction,waypoints,
-    // replicate,seed,episodes,converged,e_conv,e_find,total_steps
+    // runs.csv columns: run_id,cell_id,task,epsilon,alpha,gamma,supervisor_fraction,
+    // advice_episodes,waypoints,replicate,seed,episodes,converged,e_conv,e_find,total_steps
     set(good.replacen("e_find", "e_fnd", 1));
     report_fails_at(&out, "runs.csv:1: missing column `e_find`");
     field(3, &|f| {
         f[0] = "0".into();
-        f[8] = "0".into();
+        f[9] = "0".into();
     });
     report_fails_at(&out, "runs.csv:3: run_id: run 0 appears twice");
     set(good.lines().take(30).collect::<Vec<_>>().join("\n") + "\n");
     report_fails_at(&out, "has 29 of the spec's 40 runs (first missing: run 29)");
-    field(4, &|f| f[11] = "0".into());
+    field(4, &|f| f[12] = "0".into());
     report_fails_at(&out, "runs.csv:4: converged: 0, but e_conv is");
-    field(5, &|f| f[12] = "61".into());
+    field(5, &|f| f[13] = "61".into());
     report_fails_at(&out, "runs.csv:5: e_conv: 61 is outside the budget 1..=60");
     field(6, &|f| {
-        let e_conv: u32 = f[12].parse().unwrap();
-        f[13] = (e_conv + 1).to_string();
+        let e_conv: u32 = f[13].parse().unwrap();
+        f[14] = (e_conv + 1).to_string();
     });
     report_fails_at(&out, "runs.csv:6: e_find:");
     field(7, &|f| f[1] = "1".into());

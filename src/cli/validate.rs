@@ -25,14 +25,15 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "{}: ok — task {}, {} cells × {} replicates = {} runs of {} episodes (master seed {})",
+        "{}: ok — task {}, {} cells × {} replicates = {} runs of {} episodes (master seed {}, spec hash {})",
         args.spec.display(),
         spec.task.name(),
         experiment.cells().len(),
         spec.replicates,
         experiment.n_runs(),
         spec.episodes,
-        spec.seed
+        spec.seed,
+        srl::spec::canonical::hash(spec)
     );
     let _ = writeln!(
         out,

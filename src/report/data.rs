@@ -100,12 +100,12 @@ impl RunRow {
                 Axis::Waypoints => self.waypoints.as_ref().unwrap_or(&empty),
                 Axis::Boxes => self.boxes.as_ref().unwrap_or(&empty),
             };
-            if *value != cell.value_text(axis) {
+            if *value != cell.value_text(axis, spec.episodes) {
                 return Some(format!(
                     "{}: {value:?}, but cell {} has {:?}",
                     axis.name(),
                     cell.id,
-                    cell.value_text(axis)
+                    cell.value_text(axis, spec.episodes)
                 ));
             }
         }

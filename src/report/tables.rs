@@ -4,7 +4,7 @@ use crate::error::Result;
 use crate::format::{csv_bytes, num};
 use crate::named::Named;
 use crate::sweep::Cell;
-use crate::sweep::outputs::{axis_columns, cell_fields};
+use crate::sweep::outputs::{axis_columns, fields_of};
 
 use super::analysis::Interval;
 use super::model::ReportModel;
@@ -65,7 +65,7 @@ pub fn summary_csv(model: &ReportModel) -> Result<Vec<u8>> {
     }
     let rows = model.cells.iter().map(|cell| {
         let mut row = vec![cell.id.to_string()];
-        row.extend(cell_fields(task, cell));
+        row.extend(fields_of(task, model.meta.episodes, cell));
         row.push(role(cell).into());
         for s in &analysis.summaries[cell.id] {
             row.push(s.n.to_string());
@@ -119,7 +119,7 @@ pub fn comparisons_csv(model: &ReportModel) -> Result<Vec<u8>> {
     ]);
     let start = |cell_id: usize, baseline_id: usize, metric: &str, kind: &str, n: u64| {
         let mut row = vec![cell_id.to_string()];
-        row.extend(cell_fields(task, &model.cells[cell_id]));
+        row.extend(fields_of(task, model.meta.episodes, &model.cells[cell_id]));
         row.extend([
             baseline_id.to_string(),
             metric.to_string(),

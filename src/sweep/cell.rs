@@ -46,16 +46,26 @@ impl Cell {
         }
     }
 
-    /// The value of `axis` as text, as CSV columns and labels show it (empty: no waypoints, or
-    /// advice throughout).
-    pub fn value_text(&self, axis: Axis) -> String {
+    /// The episodes with advice in a budget of `budget`: 0 for a baseline, the budget when
+    /// advice is never withdrawn.
+    pub fn advised_episodes(&self, budget: u32) -> u32 {
+        if self.is_baseline() {
+            0
+        } else {
+            self.advice_episodes.map_or(budget, |k| k.min(budget))
+        }
+    }
+
+    /// The value of `axis` as a table field, never empty (so that a dataframe's `groupby`
+    /// keeps every cell): numbers in Rust's shortest round-trip form with a `.0` on whole
+    /// numbers (one dtype whatever the values), `none` for no waypoints, and for the advice
+    /// axis the episodes with advice in a budget of `budget`.
+    pub fn value_text(&self, axis: Axis, budget: u32) -> String {
         match axis {
-            Axis::Waypoints => self.waypoints.clone().unwrap_or_default(),
-            Axis::Boxes => self.boxes.map_or(String::new(), |b| b.name().to_string()),
-            Axis::AdviceEpisodes => self
-                .advice_episodes
-                .map_or(String::new(), |k| k.to_string()),
-            numeric => self.number(numeric).to_string(),
+            Axis::Waypoints => self.waypoints.clone().unwrap_or_else(|| "none".into()),
+            Axis::Boxes => self.boxes.map_or("none".into(), |b| b.name().to_string()),
+            Axis::AdviceEpisodes => self.advised_episodes(budget).to_string(),
+            numeric => format!("{:?}", self.number(numeric)),
         }
     }
 
@@ -97,9 +107,9 @@ impl Cell {
     /// Whether `other` has the same values (ids aside).
     pub fn same_values(&self, other: &Cell) -> bool {
         Axis::ALL.iter().all(|&a| match a {
-            Axis::Waypoints | Axis::Boxes | Axis::AdviceEpisodes => {
-                self.value_text(a) == other.value_text(a)
-            }
+            Axis::Waypoints => self.waypoints == other.waypoints,
+            Axis::Boxes => self.boxes == other.boxes,
+            Axis::AdviceEpisodes => self.advice_episodes == other.advice_episodes,
             numeric => self.number(numeric) == other.number(numeric),
         })
     }

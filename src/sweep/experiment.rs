@@ -232,6 +232,7 @@ impl Experiment {
             eval_max_steps: g.eval_max_steps,
             bootstrap: self.spec.agent.bootstrap,
             advice_episodes: cell.advice_episodes,
+            streams: Default::default(),
         })
     }
 

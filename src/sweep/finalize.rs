@@ -191,7 +191,7 @@ pub fn manifest(
         "spec_hash": canonical::hash(spec),
         "name": spec.name,
         "task": spec.task.name(),
-        "master_seed": spec.seed,
+        "master_seed": spec.seed.to_string(),
         "cells": experiment.cells().len(),
         "replicates": spec.replicates,
         "episodes": spec.episodes,

@@ -5,18 +5,23 @@
 use crate::error::Result;
 use crate::format::{csv_bytes, num, opt};
 use crate::named::Named;
-use crate::spec::{Axis, Task};
+use crate::spec::{Axis, Spec, Task};
 
 use super::cell::Cell;
 use super::curve::BlockHistogram;
 use super::experiment::Experiment;
 use super::record::RunRecord;
 
-/// The values of a cell of `task` as CSV fields, in [`Axis::for_task`] order.
-pub fn cell_fields(task: Task, cell: &Cell) -> Vec<String> {
+/// The values of a cell of `spec` as CSV fields, in [`Axis::for_task`] order.
+pub fn cell_fields(spec: &Spec, cell: &Cell) -> Vec<String> {
+    fields_of(spec.task, spec.episodes, cell)
+}
+
+/// The values of a cell of `task` with a budget of `episodes` as CSV fields.
+pub fn fields_of(task: Task, episodes: u32, cell: &Cell) -> Vec<String> {
     Axis::for_task(task)
         .iter()
-        .map(|&a| cell.value_text(a))
+        .map(|&a| cell.value_text(a, episodes))
         .collect()
 }
 
@@ -68,10 +73,7 @@ pub fn run_row(experiment: &Experiment, r: &RunRecord) -> Vec<String> {
         r.cell_id.to_string(),
         task.to_string(),
     ];
-    row.extend(cell_fields(
-        experiment.spec().task,
-        &experiment.cells()[r.cell_id],
-    ));
+    row.extend(cell_fields(experiment.spec(), &experiment.cells()[r.cell_id]));
     row.extend([
         r.replicate.to_string(),
         r.seed.to_string(),
@@ -143,7 +145,7 @@ pub fn curves_csv(experiment: &Experiment, histograms: &[Vec<BlockHistogram>]) -
                 };
                 let (first, last) = layout.episodes_of(b);
                 let mut row = vec![cell.id.to_string()];
-                row.extend(cell_fields(task, cell));
+                row.extend(cell_fields(experiment.spec(), cell));
                 row.extend([
                     metric.name().to_string(),
                     b.to_string(),
@@ -250,7 +252,7 @@ pub fn impulse_csv(
             x.sort_by(f64::total_cmp);
             let q = |v: &[f64], p: f64| num(crate::stats::quantile(v, p));
             let mut row = vec![cell.id.to_string()];
-            row.extend(cell_fields(task, cell));
+            row.extend(cell_fields(experiment.spec(), cell));
             row.extend([
                 k.to_string(),
                 num(k as f64 * dt),

@@ -63,6 +63,19 @@ pub struct GridTraining<'a> {
     /// Advice is given in the first this many episodes only, then withdrawn (training and
     /// evaluation continue without it); `None` = throughout.
     pub advice_episodes: Option<u32>,
+    /// How the run's generators are laid out (see [`Streams`]).
+    pub streams: Streams,
+}
+
+/// How a run's exploration and supervisor generators are laid out. It decides how long a
+/// supervised run and its baseline of the same replicate draw the same numbers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Streams {
+    /// One stream per run (SPEC §5): the pair shares its draws until its trajectories differ.
+    #[default]
+    PerRun,
+    /// A fresh stream per (run, episode): the pair shares the first draws of every episode.
+    PerEpisode,
 }
 
 /// What one grid-world training episode did.
@@ -146,6 +159,10 @@ impl<'a> GridTraining<'a> {
             } else {
                 &unadvised
             };
+            if self.streams == Streams::PerEpisode {
+                learner.explore = seeds.episode_rng(Stream::Exploration, episode);
+                learner.supervise = seeds.episode_rng(Stream::Supervisor, episode);
+            }
             let (steps, episode_return) = learner.episode_of(phase);
             total_steps += u64::from(steps);
             let eval_length = phase.evaluate(&learner.q);

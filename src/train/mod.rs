@@ -12,4 +12,4 @@ pub use cartpole::{
     CartPoleEpisode, CartPoleEpisodeStats, CartPoleLearner, CartPoleOutcome, CartPoleTask,
     CartPoleTraining, Evaluation,
 };
-pub use grid::{Bootstrap, GridEpisode, GridLearner, GridOutcome, GridTraining};
+pub use grid::{Bootstrap, GridEpisode, GridLearner, GridOutcome, GridTraining, Streams};
