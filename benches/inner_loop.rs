@@ -15,7 +15,7 @@ use srl::env::cartpole::{CartPoleParams, CartPoleState};
 use srl::env::gridworld::{GridMap, GridWorld};
 use srl::seed::{RunSeeds, stable_key};
 use srl::supervisor::WaypointSet;
-use srl::train::{Streams, Bootstrap, CartPoleTask, CartPoleTraining, GridTraining};
+use srl::train::{Bootstrap, CartPoleTask, CartPoleTraining, GridTraining, Streams};
 
 /// Runs `episode` on fresh learners (a new one every `episodes_per_learner`) until `iters`
 /// steps were taken; returns the time scaled to exactly `iters` steps.

@@ -28,7 +28,13 @@ fn moments(s: &[f64], b: &[f64]) -> (f64, f64) {
         c += (x - ms) * (y - mb);
     }
     let rho = c / (vs * vb).sqrt();
-    let vd: f64 = s.iter().zip(b).map(|(x, y)| x - y).map(|d| d * d).sum::<f64>() / n
+    let vd: f64 = s
+        .iter()
+        .zip(b)
+        .map(|(x, y)| x - y)
+        .map(|d| d * d)
+        .sum::<f64>()
+        / n
         - ((ms - mb) * (ms - mb));
     (rho, vd * n / (vs + vb))
 }
@@ -42,7 +48,9 @@ fn main() {
     let experiment = Experiment::new(spec).expect("experiment");
     let cells = experiment.cells();
     let (base, sup) = (&cells[0], &cells[1]);
-    println!("pairing study: {pairs} pairs, the paper's grid experiment (eps 0.1, paper waypoints f = 1, budget 150)");
+    println!(
+        "pairing study: {pairs} pairs, the paper's grid experiment (eps 0.1, paper waypoints f = 1, budget 150)"
+    );
     println!("| streams | metric | correlation | Var(s - b) / (Var(s) + Var(b)) |");
     println!("| --- | --- | --- | --- |");
     for streams in [Streams::PerRun, Streams::PerEpisode] {

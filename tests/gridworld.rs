@@ -5,7 +5,7 @@ use srl::agent::AgentParams;
 use srl::env::gridworld::{GridMap, GridWorld};
 use srl::seed::{RunSeeds, stable_key};
 use srl::supervisor::WaypointSet;
-use srl::train::{Streams, Bootstrap, GridOutcome, GridTraining};
+use srl::train::{Bootstrap, GridOutcome, GridTraining, Streams};
 
 fn training<'a>(world: &'a GridWorld, advice: &'a [u8], f: f64) -> GridTraining<'a> {
     GridTraining {

@@ -121,9 +121,66 @@ for rank, i in enumerate(order):
     adj[i] = running
 out["holm"] = {"p": p, "adjusted": adj.tolist()}
 
-# Welch power approximation: n = (z_{0.975} + z_{0.8})^2 (s1^2 + s2^2) / delta^2.
-z = stats.norm.ppf(0.975) + stats.norm.ppf(0.8)
-out["power"] = {"delta": 3.0, "var_a": 64.0, "var_b": 25.0, "n": int(np.ceil(z * z * 89.0 / 9.0))}
+# Kaplan-Meier medians where S is exactly 1/2 at an event time: a float running product can
+# land a hair above 1/2 and report the next time; lifelines gives the exact answer. Samples
+# found by searching random integer samples censored at 50 for such ties.
+ties = [
+    ([29, 50, 50, 24, 26, 33, 39, 29, 36, 50, 44, 19, 26, 24, 9, 1, 47, 25, 21, 38, 34, 50, 37, 50, 35, 20, 20, 50, 35, 12],
+     [1, 0, 0, 1, 1, 1, 1, 1, 1, 0, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 0, 1, 0, 1, 1, 1, 0, 1, 1]),
+    ([38, 21, 14, 50, 28, 50, 12, 29, 21, 27, 1, 40], [1, 1, 1, 0, 1, 0, 1, 1, 1, 1, 1, 1]),
+    ([50, 7, 30, 22, 43, 50, 32, 45, 19, 35, 30, 44, 3, 14, 3, 50, 32, 29, 29, 2, 50, 50, 2, 37, 33, 23, 29, 50, 36, 29],
+     [0, 1, 1, 1, 1, 0, 1, 1, 1, 1, 1, 1, 1, 1, 1, 0, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 0, 1, 1]),
+    ([41, 31, 49, 34, 37, 30, 35, 37, 50, 15, 22, 33, 20, 40, 49, 12, 4, 50, 31, 45, 45, 50, 2, 18, 50, 27, 24, 16, 2, 3],
+     [1, 1, 1, 1, 1, 1, 1, 1, 0, 1, 1, 1, 1, 1, 1, 1, 1, 0, 1, 1, 1, 0, 1, 1, 0, 1, 1, 1, 1, 1]),
+]
+out["km_median_ties"] = []
+for d, e in ties:
+    kmf = KaplanMeierFitter().fit(d, e)
+    out["km_median_ties"].append({"durations": d, "events": [bool(v) for v in e],
+                                  "median": float(kmf.median_survival_time_)})
+
+
+# Two-sample BCa (scipy's multi-sample acceleration) for a difference of means, from
+# independent resamples of each sample drawn here.
+xa = rng.exponential(12.0, size=40).round(1)
+xb = rng.exponential(20.0, size=55).round(1)
+ia = rng.integers(0, len(xa), size=(5_000, len(xa)))
+ib = rng.integers(0, len(xb), size=(5_000, len(xb)))
+reps2 = xa[ia].mean(axis=1) - xb[ib].mean(axis=1)
+stat2 = lambda a, b, axis: np.mean(a, axis=axis) - np.mean(b, axis=axis)
+a1, a2, a_hat2 = _resampling._bca_interval((xa, xb), stat2, axis=-1, alpha=0.025,
+                                           theta_hat_b=reps2, batch=None, xp=np)
+bca2 = stats.quantile(reps2, np.array([a1, a2]).ravel())
+out["bootstrap_two_sample"] = {"a": xa.tolist(), "b": xb.tolist(), "theta_hat": float(np.mean(xa) - np.mean(xb)),
+                               "replicates": reps2.tolist(), "bca_lo": float(bca2[0]), "bca_hi": float(bca2[1]),
+                               "acceleration": float(np.asarray(a_hat2).ravel()[0])}
+
+# Clopper-Pearson ("exact") intervals.
+out["clopper_pearson"] = []
+for k, n in [(0, 10), (0, 30), (1, 30), (3, 30), (10, 10), (412, 1000), (4, 7)]:
+    ci = stats.binomtest(k, n).proportion_ci(confidence_level=0.95, method="exact")
+    out["clopper_pearson"].append({"k": k, "n": n, "lo": ci.low, "hi": ci.high})
+
+# The log-rank's most extreme 2 + 2 and 3 + 3 samples: one arm's events all at one time before
+# the other's (its smallest possible p with 2 runs per arm is 1/12).
+out["logrank_extreme"] = []
+for n in (2, 3):
+    r = logrank_test([1.0] * n, [2.0 + i for i in range(n)], [1] * n, [1] * n)
+    out["logrank_extreme"].append({"n": n, "statistic": float(r.test_statistic), "p": float(r.p_value)})
+
+
+# Brown, Cai & DasGupta's modified Wilson: statsmodels' Wilson with the Poisson ends
+# lambda_x / n (lambda_x = chi2.ppf(alpha, 2x) / 2) for x <= x* (2 for n <= 50, else 3).
+from statsmodels.stats.proportion import proportion_confint
+out["modified_wilson"] = []
+for k, n in [(0, 30), (1, 30), (2, 30), (3, 30), (28, 30), (29, 30), (30, 30), (3, 100), (97, 100), (50, 100)]:
+    lo, hi = proportion_confint(k, n, alpha=0.05, method="wilson")
+    xs = 2 if n <= 50 else 3
+    if 1 <= k <= xs:
+        lo = stats.chi2.ppf(0.05, 2 * k) / 2 / n
+    if 1 <= n - k <= xs:
+        hi = 1 - stats.chi2.ppf(0.05, 2 * (n - k)) / 2 / n
+    out["modified_wilson"].append({"k": k, "n": n, "lo": float(lo), "hi": float(hi)})
 
 with open("tests/fixtures/stats_reference.json", "w") as f:
     json.dump(out, f, indent=1)

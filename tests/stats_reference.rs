@@ -2,9 +2,12 @@
 //! output committed as `tests/fixtures/stats_reference.json`).
 
 use serde_json::Value;
-use srl::stats::bootstrap::{bca_interval, percentile_interval};
-use srl::stats::compare::{holm, probability_of_improvement, seeds_for_power, welch_t_test};
-use srl::stats::{KaplanMeier, TimeToEvent, log_rank, t_interval, wilson};
+use srl::stats::bootstrap::{acceleration, bca_interval, percentile_interval};
+use srl::stats::compare::{holm, probability_of_improvement, welch_t_test};
+use srl::stats::resample::Jackknife;
+use srl::stats::{
+    KaplanMeier, TimeToEvent, clopper_pearson, log_rank, modified_wilson, t_interval, wilson,
+};
 
 fn reference() -> Value {
     let path = format!(
@@ -232,9 +235,111 @@ fn percentile_and_bca_intervals_match_scipy() {
     // θ̂ as numpy summed it: one replicate equals it exactly, so its last bit decides a tie.
     let theta_hat = bs["theta_hat"].as_f64().unwrap();
     assert!((theta_hat - total / n).abs() < 1e-12);
-    let (lo, hi) = bca_interval(theta_hat, &mut reps, &jackknife, 0.95);
+    let a = acceleration(&[&Jackknife::ungrouped(jackknife)]);
+    close(
+        a,
+        bs["acceleration"].as_f64().unwrap(),
+        1e-12,
+        "acceleration",
+    );
+    let (lo, hi) = bca_interval(theta_hat, &mut reps, a, 0.95);
     close(lo, bs["bca_lo"].as_f64().unwrap(), 1e-9, "bca lo");
     close(hi, bs["bca_hi"].as_f64().unwrap(), 1e-9, "bca hi");
+}
+
+#[test]
+fn two_sample_bca_matches_scipy() {
+    let r = reference();
+    let bs = &r["bootstrap_two_sample"];
+    let (a, b) = (floats(&bs["a"]), floats(&bs["b"]));
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    let loo = |v: &[f64]| -> Vec<f64> {
+        let total: f64 = v.iter().sum();
+        v.iter()
+            .map(|x| (total - x) / (v.len() - 1) as f64)
+            .collect()
+    };
+    // Leave-one-out values of mean(a) − mean(b), for a and for b.
+    let ja: Vec<f64> = loo(&a).iter().map(|m| m - mean(&b)).collect();
+    let jb: Vec<f64> = loo(&b).iter().map(|m| mean(&a) - m).collect();
+    let acc = acceleration(&[&Jackknife::ungrouped(ja), &Jackknife::ungrouped(jb)]);
+    close(
+        acc,
+        bs["acceleration"].as_f64().unwrap(),
+        1e-12,
+        "two-sample acceleration",
+    );
+    let mut reps = floats(&bs["replicates"]);
+    let (lo, hi) = bca_interval(bs["theta_hat"].as_f64().unwrap(), &mut reps, acc, 0.95);
+    close(
+        lo,
+        bs["bca_lo"].as_f64().unwrap(),
+        1e-9,
+        "two-sample bca lo",
+    );
+    close(
+        hi,
+        bs["bca_hi"].as_f64().unwrap(),
+        1e-9,
+        "two-sample bca hi",
+    );
+}
+
+#[test]
+fn modified_wilson_matches_statsmodels_with_poisson_ends() {
+    for case in reference()["modified_wilson"].as_array().unwrap() {
+        let (k, n) = (case["k"].as_u64().unwrap(), case["n"].as_u64().unwrap());
+        let ci = modified_wilson(k, n, 0.95);
+        close(
+            ci.lower_bound,
+            case["lo"].as_f64().unwrap(),
+            1e-10,
+            "modified wilson lo",
+        );
+        close(
+            ci.upper_bound,
+            case["hi"].as_f64().unwrap(),
+            1e-10,
+            "modified wilson hi",
+        );
+    }
+}
+
+#[test]
+fn clopper_pearson_matches_scipy() {
+    for case in reference()["clopper_pearson"].as_array().unwrap() {
+        let (k, n) = (case["k"].as_u64().unwrap(), case["n"].as_u64().unwrap());
+        let ci = clopper_pearson(k, n, 0.95);
+        close(
+            ci.lower_bound,
+            case["lo"].as_f64().unwrap(),
+            1e-10,
+            "clopper-pearson lo",
+        );
+        close(
+            ci.upper_bound,
+            case["hi"].as_f64().unwrap(),
+            1e-10,
+            "clopper-pearson hi",
+        );
+    }
+}
+
+#[test]
+fn the_most_extreme_small_log_rank_matches_lifelines() {
+    for case in reference()["logrank_extreme"].as_array().unwrap() {
+        let n = case["n"].as_u64().unwrap();
+        let a: Vec<TimeToEvent> = (0..n).map(|_| TimeToEvent::event(1.0)).collect();
+        let b: Vec<TimeToEvent> = (0..n).map(|i| TimeToEvent::event(2.0 + i as f64)).collect();
+        let lr = log_rank(&a, &b);
+        close(
+            lr.statistic,
+            case["statistic"].as_f64().unwrap(),
+            1e-12,
+            "extreme statistic",
+        );
+        close(lr.p_value, case["p"].as_f64().unwrap(), 1e-12, "extreme p");
+    }
 }
 
 #[test]
@@ -247,14 +352,12 @@ fn holm_matches_the_hand_computation() {
 }
 
 #[test]
-fn power_approximation_matches_the_formula() {
-    let p = &reference()["power"];
-    let n = seeds_for_power(
-        p["delta"].as_f64().unwrap(),
-        p["var_a"].as_f64().unwrap(),
-        p["var_b"].as_f64().unwrap(),
-        0.05,
-        0.8,
-    );
-    assert_eq!(n, p["n"].as_u64());
+fn kaplan_meier_median_is_exact_where_survival_is_one_half() {
+    // Samples where S is exactly 1/2 at an event time; a float running product reports the next
+    // event time (tests/stats_reference.py found them); lifelines gives the exact answer.
+    for case in reference()["km_median_ties"].as_array().unwrap() {
+        let data = sample(&case["durations"], &case["events"]);
+        let km = KaplanMeier::fit(&data);
+        assert_eq!(km.median(), case["median"].as_f64(), "{case}");
+    }
 }

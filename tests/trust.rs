@@ -359,7 +359,11 @@ fn a_record_of_a_cell_outside_the_sweep_is_an_error_not_a_panic() {
         .replace("\"cell_id\":0", "\"cell_id\":99")
         .replace("\"cell_id\":1", "\"cell_id\":99");
     truncate(&out, 3, &[forged]);
-    resume_fails_at(&spec, &out, &["ledger.jsonl:4:1: run_id: 4000 is outside"]);
+    resume_fails_at(
+        &spec,
+        &out,
+        &["ledger.jsonl:4:1: cell_id: 99 is outside this sweep's cells"],
+    );
 }
 
 #[test]
@@ -393,12 +397,12 @@ fn every_shipped_spec_hash_is_pinned() {
     // Changing one of these is a visible, value-breaking decision: the canonical encoding
     // (src/spec/canonical.rs) or a shipped spec changed.
     let pinned = [
-        ("cartpole-balance.toml", "3a6f8ab7191e7ba3"),
-        ("cartpole-swingup.toml", "7f915a91ab6fee32"),
-        ("epsilon.toml", "e349cf4c386aa159"),
-        ("smoke.toml", "823d4a85b3ee9a14"),
-        ("supervisor_fraction.toml", "c393174df3bd87ce"),
-        ("waypoints.toml", "6ef509539b077e03"),
+        ("cartpole-balance.toml", "0de4bf9badba416f"),
+        ("cartpole-swingup.toml", "fc9de38ac54b3e61"),
+        ("epsilon.toml", "7d2c3a0e25a66ba2"),
+        ("smoke.toml", "3f658b20e8733019"),
+        ("supervisor_fraction.toml", "3f3e5904d4df61f7"),
+        ("waypoints.toml", "a087468c933f8fd3"),
     ];
     for (file, hash) in pinned {
         let spec = srl::spec::Spec::from_file(
@@ -453,7 +457,7 @@ fn report_checks_runs_csv_before_computing() {
     });
     report_fails_at(&out, "runs.csv:3: run_id: run 0 appears twice");
     set(good.lines().take(30).collect::<Vec<_>>().join("\n") + "\n");
-    report_fails_at(&out, "has 29 of the spec's 40 runs (first missing: run 29)");
+    report_fails_at(&out, "cell 1 has 9 of the spec's 20 replicates");
     field(4, &|f| f[12] = "0".into());
     report_fails_at(&out, "runs.csv:4: converged: 0, but e_conv is");
     field(5, &|f| f[13] = "61".into());
@@ -744,7 +748,7 @@ fn one_replicate_gives_comparisons_without_intervals_and_says_so() {
     run_sweep(&spec, &out, &[]);
     let comparisons = text(&out.join("comparisons.csv"));
     assert_eq!(comparisons.lines().count(), 3, "{comparisons}");
-    assert!(comparisons.contains("one replicate per cell: no interval can be computed"));
+    assert!(comparisons.contains(",one_replicate,"), "{comparisons}");
     let md = text(&out.join("report.md"));
     assert!(md.contains("one replicate per cell"), "{md}");
     assert!(!md.contains("No supervised cell has a baseline"));

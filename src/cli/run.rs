@@ -5,14 +5,16 @@ use std::time::{Duration, Instant, SystemTime};
 
 use srl::error::{Error, Result};
 use srl::files::{write_atomic, write_new};
+use srl::report::analysis::bootstrap_config;
+use srl::report::sequential::{self, SequentialPlan};
+use srl::spec::Override;
 use srl::spec::document::apply_overrides;
-use srl::spec::{Override, canonical};
 use srl::sweep::finalize::{Collection, Timing, finalize, manifest};
 use srl::sweep::ledger::{Expectation, LedgerWriter, finished_runs, scan};
 use srl::sweep::lock::{Lock, Mode};
 use srl::sweep::merge::ShardFiles;
 use srl::sweep::shard::{Shard, TASK_INDEX_VARIABLES};
-use srl::sweep::{Experiment, SweepDir, execute};
+use srl::sweep::{Experiment, Plan, SweepDir, execute};
 
 use super::progress::ProgressDisplay;
 use super::signal::Signals;
@@ -103,6 +105,15 @@ pub fn run(args: &RunArgs) -> Result<()> {
             .unwrap_or_default();
         eprintln!("shard {}/{} (from {source})", s.k, s.n);
     }
+    if shard.is_some()
+        && let Some(seq) = &spec.sequential
+    {
+        return Err(Error::Input(format!(
+            "{}: sequential replication (sweep.target_halfwidth on {}) plans its second stage from every pilot run, which one shard does not have; run it without --shard",
+            args.spec.display(),
+            seq.metric
+        )));
+    }
     let requested_jobs = super::resolve_jobs(args.jobs)?;
     let dir = SweepDir::for_spec(&spec, args.out.as_deref());
     if dir.root().exists() && !dir.root().is_dir() {
@@ -116,7 +127,6 @@ pub fn run(args: &RunArgs) -> Result<()> {
     let spec_text = apply_overrides(&spec_text, &overrides)
         .map_err(|e| Error::Input(format!("{}: {e}", args.spec.display())))?;
     let experiment = Experiment::new(spec)?;
-    let hash = canonical::hash(experiment.spec());
 
     // One writer: lock first, then look at the directory.
     let wait = Duration::from_secs(args.wait_lock);
@@ -170,7 +180,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
             let files = files.expect("a shard has files");
             if args.force {
                 files.remove_files()?;
-            } else if files.completed(&hash).is_some() {
+            } else if files.completed(&experiment).is_some() {
                 if !args.quiet {
                     eprintln!(
                         "shard {}/{} of {} is already complete; nothing to do",
@@ -185,9 +195,11 @@ pub fn run(args: &RunArgs) -> Result<()> {
         }
     };
     dir.create()?;
-    if !recorded {
+    if !recorded || shard.is_none() {
         match shard {
             None => {
+                // The spec as run: a resume with more replicates (the same experiment) records
+                // the new count.
                 dir.own("spec.toml")?;
                 write_atomic(&dir.spec_path(), spec_text.as_bytes())?;
             }
@@ -206,42 +218,56 @@ pub fn run(args: &RunArgs) -> Result<()> {
         dir.own("ledger.jsonl")?;
     }
     let expect = Expectation::new(&experiment, shard);
-    let (finished, scanned) = finished_runs(&ledger_path, &expect)?;
-    let mine: Vec<u64> = (0..experiment.n_runs())
-        .filter(|id| shard.as_ref().is_none_or(|s| s.owns(*id)))
-        .collect();
-    let pending: Vec<u64> = mine
-        .iter()
-        .copied()
-        .filter(|&id| !finished[id as usize])
-        .collect();
-    let already = (mine.len() - pending.len()) as u64;
-    let jobs = cap_jobs(requested_jobs, pending.len(), args.quiet);
-
+    let base_plan = experiment.base_plan();
     let start_time = SystemTime::now();
     let started = Instant::now();
-    let mut writer = LedgerWriter::open(&ledger_path, scanned.complete_len)?;
-    let display = ProgressDisplay::new(args.quiet, pending.len() as u64);
-    let executed = execute(
-        &experiment,
-        &pending,
-        jobs,
-        &mut writer,
-        &signals.flags,
-        &|p| {
-            signals.progress(jobs, p.done, p.in_flight);
-            if let Some(d) = &display {
-                d.update(p);
+    let mut stage = Stage {
+        experiment: &experiment,
+        shard,
+        ledger_path: &ledger_path,
+        expect: &expect,
+        signals: &signals,
+        requested_jobs,
+        quiet: args.quiet,
+        executed_runs: 0,
+        executed_steps: 0,
+        jobs: 1,
+    };
+    let mut outcome = stage.run(&base_plan)?;
+    let mut plan = base_plan;
+    // Sequential replication: each batch's runs plan the next, until none asks for more.
+    while outcome.complete
+        && let Some(next) = sequential_plan(&experiment, &ledger_path, &expect)?
+    {
+        if !args.quiet {
+            let per_cell = next.plan.per_cell();
+            let (lo, hi) = (
+                per_cell.iter().min().copied().unwrap_or(0),
+                per_cell.iter().max().copied().unwrap_or(0),
+            );
+            if next.complete {
+                eprintln!(
+                    "sequential replication: done after {} batches, {} runs ({lo}–{hi} per cell)",
+                    next.batches,
+                    next.plan.total()
+                );
+            } else {
+                eprintln!(
+                    "sequential replication, batch {}: {} runs ({lo}–{hi} per cell)",
+                    next.batches,
+                    next.plan.total()
+                );
             }
-        },
-    );
-    if let Some(d) = &display {
-        d.finish();
+        }
+        plan = next.plan;
+        if next.complete {
+            break;
+        }
+        outcome = stage.run(&plan)?;
     }
-    let executed = executed?;
-    drop(writer);
     let wall = started.elapsed().as_secs_f64();
-    if executed.stopped || signals.stopped() {
+    let jobs = stage.jobs;
+    if !outcome.complete || signals.stopped() {
         let mut again = format!(
             "srl-sweep run {} --out {}",
             args.spec.display(),
@@ -258,8 +284,8 @@ pub fn run(args: &RunArgs) -> Result<()> {
         }
         return Err(Error::Interrupted(format!(
             "interrupted: {} of {} runs are saved in {}; continue with:\n  {again}",
-            already + executed.runs,
-            mine.len(),
+            outcome.saved,
+            outcome.planned,
             ledger_path.display()
         )));
     }
@@ -268,8 +294,8 @@ pub fn run(args: &RunArgs) -> Result<()> {
         start_time,
         end_time: SystemTime::now(),
         wall_seconds: wall,
-        runs_this_invocation: executed.runs,
-        env_steps_this_invocation: executed.env_steps,
+        runs_this_invocation: stage.executed_runs,
+        env_steps_this_invocation: stage.executed_steps,
         jobs,
     };
     match (&shard, &files) {
@@ -280,7 +306,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
                     "shard {}/{}: {} runs in {:.2} s; when every shard is done: srl-sweep merge {}",
                     s.k,
                     s.n,
-                    mine.len(),
+                    outcome.planned,
                     wall,
                     dir.root().display()
                 );
@@ -294,20 +320,21 @@ pub fn run(args: &RunArgs) -> Result<()> {
             })?;
             let m = manifest(
                 &experiment,
+                &plan,
                 &timing,
                 collection.runs(),
                 collection.env_steps(),
                 None,
             );
-            finalize(&dir, &experiment, collection, &m)?;
+            finalize(&dir, &experiment, &plan, collection, &m)?;
             if !args.no_report {
                 super::report::write_report(&dir, args.quiet, Some(jobs), &signals)?;
             }
             if !args.quiet {
                 eprintln!(
                     "{} runs ({} now) in {:.2} s wall with {jobs} jobs; results in {}",
-                    experiment.n_runs(),
-                    executed.runs,
+                    plan.total(),
+                    stage.executed_runs,
                     wall,
                     dir.root().display()
                 );
@@ -315,4 +342,95 @@ pub fn run(args: &RunArgs) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// Where one stage of a run stands.
+struct Outcome {
+    /// Runs of the stage's plan (of this shard) saved in the ledger.
+    saved: u64,
+    /// Runs the stage's plan holds (of this shard).
+    planned: u64,
+    /// Whether every one is saved.
+    complete: bool,
+}
+
+/// Runs the pending runs of a plan into the ledger; called once per stage.
+struct Stage<'a> {
+    experiment: &'a Experiment,
+    shard: Option<Shard>,
+    ledger_path: &'a std::path::Path,
+    expect: &'a Expectation<'a>,
+    signals: &'a Signals,
+    requested_jobs: usize,
+    quiet: bool,
+    executed_runs: u64,
+    executed_steps: u64,
+    jobs: usize,
+}
+
+impl Stage<'_> {
+    fn run(&mut self, plan: &Plan) -> Result<Outcome> {
+        let e = self.experiment;
+        let (finished, scanned) = finished_runs(self.ledger_path, self.expect)?;
+        let mine: Vec<u64> = e
+            .planned_ids(plan)
+            .into_iter()
+            .filter(|(index, _)| self.shard.as_ref().is_none_or(|s| s.owns(*index)))
+            .map(|(_, id)| id)
+            .collect();
+        let pending: Vec<u64> = mine
+            .iter()
+            .copied()
+            .filter(|&id| !finished[id as usize])
+            .collect();
+        let already = (mine.len() - pending.len()) as u64;
+        if pending.is_empty() {
+            return Ok(Outcome {
+                saved: already,
+                planned: mine.len() as u64,
+                complete: true,
+            });
+        }
+        let jobs = cap_jobs(self.requested_jobs, pending.len(), self.quiet);
+        self.jobs = self.jobs.max(jobs);
+        let mut writer = LedgerWriter::open(self.ledger_path, scanned.complete_len)?;
+        let display = ProgressDisplay::new(self.quiet, pending.len() as u64);
+        let signals = self.signals;
+        let executed = execute(e, &pending, jobs, &mut writer, &signals.flags, &|p| {
+            signals.progress(jobs, p.done, p.in_flight);
+            if let Some(d) = &display {
+                d.update(p);
+            }
+        });
+        if let Some(d) = &display {
+            d.finish();
+        }
+        let executed = executed?;
+        self.executed_runs += executed.runs;
+        self.executed_steps += executed.env_steps;
+        Ok(Outcome {
+            saved: already + executed.runs,
+            planned: mine.len() as u64,
+            complete: !executed.stopped && !signals.stopped(),
+        })
+    }
+}
+
+/// Where a sequential spec stands, from the runs in the ledger.
+fn sequential_plan(
+    experiment: &Experiment,
+    ledger_path: &std::path::Path,
+    expect: &Expectation<'_>,
+) -> Result<Option<SequentialPlan>> {
+    if experiment.spec().sequential.is_none() {
+        return Ok(None);
+    }
+    let mut runs = Vec::new();
+    scan(ledger_path, expect, |e| {
+        runs.push(e.record);
+        Ok(())
+    })?;
+    runs.sort_by_key(|r| r.run_id);
+    let cfg = bootstrap_config(experiment.spec());
+    Ok(sequential::plan(experiment, &runs, &cfg))
 }

@@ -297,6 +297,13 @@ pub fn slurm(args: &SlurmArgs) -> Result<()> {
     let overrides = super::run::overrides(&args.set)?;
     let spec = super::load_sweep_spec(&args.spec, &overrides)?;
     let experiment = Experiment::new(spec)?;
+    if let Some(seq) = &experiment.spec().sequential {
+        return Err(Error::Input(format!(
+            "{}: sequential replication (sweep.target_halfwidth on {}) plans each batch from every run before it, which a job array of shards does not have; run it with `srl-sweep run` in one job",
+            args.spec.display(),
+            seq.metric
+        )));
+    }
     let runs = experiment.n_runs();
     if args.shards == 0 || args.shards > runs {
         return Err(Error::Input(format!(

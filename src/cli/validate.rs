@@ -35,6 +35,17 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
         spec.seed,
         srl::spec::canonical::hash(spec)
     );
+    if let Some(seq) = &spec.sequential {
+        let _ = writeln!(
+            out,
+            "sequential replication: the {} replicates are a pilot; batches follow until each comparison's 95% interval of Δ RMST on {} has a half-width of at most {} (at most {} replicates per cell, {} runs)",
+            spec.replicates,
+            seq.metric,
+            seq.delta_rmst,
+            experiment.width(),
+            experiment.id_space()
+        );
+    }
     let _ = writeln!(
         out,
         "cell  epsilon  alpha  gamma  supervisor_fraction  waypoints  role"

@@ -62,11 +62,11 @@ impl RunRow {
     /// The problem with this row of `experiment`'s runs.csv, if any.
     fn check(&self, experiment: &Experiment) -> Option<String> {
         let spec = experiment.spec();
-        if self.run_id >= experiment.n_runs() {
+        if self.run_id >= experiment.id_space() {
             return Some(format!(
                 "run_id: {} is outside this sweep's runs 0..{}",
                 self.run_id,
-                experiment.n_runs()
+                experiment.id_space()
             ));
         }
         let (cell, replicate) = experiment.locate(self.run_id);
@@ -260,7 +260,7 @@ pub fn read_runs(path: &Path, experiment: &Experiment) -> Result<Vec<RunRecord>>
     let shown = path.display();
     let columns = runs_header(experiment);
     let rows = read_csv::<RunRow>(path, &columns)?;
-    let n = experiment.n_runs() as usize;
+    let n = experiment.id_space() as usize;
     let mut records: Vec<Option<RunRecord>> = vec![None; n];
     for (line, row) in rows {
         if let Some(problem) = row.check(experiment) {
@@ -274,11 +274,30 @@ pub fn read_runs(path: &Path, experiment: &Experiment) -> Result<Vec<RunRecord>>
         }
         records[id] = Some(row.into_record());
     }
-    if let Some(missing) = records.iter().position(Option::is_none) {
-        let present = records.iter().flatten().count();
-        return Err(Error::Input(format!(
-            "{shown}: has {present} of the spec's {n} runs (first missing: run {missing}); run or merge the sweep first"
-        )));
+    // Every cell holds replicates 0..k with no gap: k = replicates, or under sequential
+    // replication at least the pilot's.
+    let spec = experiment.spec();
+    for cell in experiment.cells() {
+        let present = (0..experiment.width())
+            .take_while(|&r| records[experiment.run_id(cell, r) as usize].is_some())
+            .count() as u32;
+        let gap = (present..experiment.width())
+            .find(|&r| records[experiment.run_id(cell, r) as usize].is_some());
+        if let Some(r) = gap {
+            return Err(Error::Input(format!(
+                "{shown}: cell {} has replicate {r} but not replicate {present}; run or merge the sweep first",
+                cell.id
+            )));
+        }
+        let too_few = present < spec.replicates;
+        let too_many = spec.sequential.is_none() && present > spec.replicates;
+        if too_few || too_many {
+            let total = records.iter().flatten().count();
+            return Err(Error::Input(format!(
+                "{shown}: cell {} has {present} of the spec's {} replicates ({total} runs in all); run or merge the sweep first",
+                cell.id, spec.replicates
+            )));
+        }
     }
     Ok(records.into_iter().flatten().collect())
 }

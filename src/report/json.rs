@@ -5,21 +5,80 @@ use serde_json::{Value, json};
 
 use crate::named::Named;
 
-use super::analysis::Interval;
+use super::analysis::{AA_THRESHOLD, AaVerdict, Interval, Pairing};
 use super::model::ReportModel;
+use super::text::P_FLOOR;
+use crate::stats::power::{NoPower, PowerSearch, SeedsForPower};
 
 fn jnum(v: f64) -> Value {
     if v.is_finite() { json!(v) } else { Value::Null }
 }
 
+/// An interval end: a number, "inf"/"-inf" where unbounded, null where undefined.
+fn jend(v: f64) -> Value {
+    if v == f64::INFINITY {
+        json!("inf")
+    } else if v == f64::NEG_INFINITY {
+        json!("-inf")
+    } else {
+        jnum(v)
+    }
+}
+
 fn estimate(i: &Interval, estimator: &str, interval: &str, confidence: f64) -> Value {
     json!({
         "value": jnum(i.value),
-        "lower": jnum(i.lo),
-        "upper": jnum(i.hi),
+        "lower": jend(i.lo),
+        "upper": jend(i.hi),
         "estimator": estimator,
         "interval": interval,
         "confidence_level": confidence,
+        "caveat": i.caveat.map(|c| json!({"name": c.name(), "text": c.warning()})),
+    })
+}
+
+/// A p-value, no smaller than the floor the approximation supports.
+fn p_value(p: f64, what: &str) -> Value {
+    json!({
+        "value": jnum(if p.is_finite() { p.max(P_FLOOR) } else { p }),
+        "below_floor": p < P_FLOOR,
+        "floor": P_FLOOR,
+        "test": what,
+    })
+}
+
+fn power(p: SeedsForPower) -> Value {
+    let (value, status) = match p {
+        SeedsForPower::Needed(n) => (json!(n), "needed".to_string()),
+        SeedsForPower::Beyond(max) => (Value::Null, format!("beyond_{max}")),
+        SeedsForPower::NotEstimable(why) => (
+            Value::Null,
+            match why {
+                NoPower::NoEvents => "no_events",
+                NoPower::NoDifference => "no_difference",
+                NoPower::TooFewRuns => "too_few_runs",
+            }
+            .to_string(),
+        ),
+    };
+    let search = PowerSearch::default();
+    json!({
+        "value": value,
+        "status": status,
+        "method": "simulated log-rank power: both arms resampled at a candidate size, rejections at alpha counted, Schoenfeld start then bisection to 2%",
+        "alpha": search.alpha,
+        "power": search.power,
+        "simulations": search.simulations,
+        "max_n": search.max_n,
+    })
+}
+
+fn pairing(p: &Pairing) -> Value {
+    json!({
+        "pairs": p.pairs,
+        "correlation": jnum(p.correlation),
+        "variance_ratio": jnum(p.variance_ratio),
+        "meaning": "correlation of the two cells' values by replicate and Var(s - b) / (Var(s) + Var(b)); the comparison treats the cells as independent samples",
     })
 }
 
@@ -48,10 +107,10 @@ pub fn render(model: &ReportModel) -> Value {
                             "horizon": h,
                             "n": s.n,
                             "n_observed": s.n_observed,
-                            "observed_fraction": estimate(&s.fraction, "observed / n", "Wilson score", c),
+                            "observed_fraction": estimate(&s.fraction, "observed / n", "Wilson score with Poisson ends near 0 and 1 (Brown, Cai & DasGupta 2001)", c),
                             "km_median": estimate(&s.km_median, "Kaplan-Meier median (null: not reached within the horizon)", "Brookmeyer-Crowley, log-log pointwise bands", c),
                             "rmst": estimate(&s.rmst, "restricted mean to the horizon (area under Kaplan-Meier)", &boot("BCa"), c),
-                            "ert": estimate(&s.ert, "expected running time = RMST / observed fraction", &boot("percentile"), c),
+                            "ert": estimate(&s.ert, "expected running time = RMST / observed fraction", &boot("BCa"), c),
                             "mean_observed": estimate(&s.mean_observed, "mean over observed (converged) runs only", "Student t", c),
                         }),
                     )
@@ -98,15 +157,16 @@ pub fn render(model: &ReportModel) -> Value {
                 "cell_id": k.cell_id,
                 "baseline_id": k.baseline_id,
                 "metric": k.metric.name(),
-                "n_pairs": k.n_pairs,
-                "delta_median": estimate(&k.delta_median, "KM median supervised - baseline", &boot("paired percentile"), c),
-                "delta_rmst": estimate(&k.delta_rmst, "RMST supervised - baseline", &boot("paired BCa"), c),
-                "prob_improvement": estimate(&k.prob_improvement, "P(supervised sooner), ties 1/2, censored pairs by Gehan scoring", &boot("paired percentile"), c),
-                "logrank": {"chi2": jnum(k.logrank_chi2), "p": jnum(k.logrank_p), "test": "Mantel log-rank, 1 df"},
-                "welch_p": {"value": jnum(k.welch_p), "test": "Welch t on raw values, only where neither sample is censored"},
-                "p_holm": {"value": jnum(k.p_holm), "method": "Holm step-down over all log-rank p-values of this report"},
-                "seeds_for_80pct_power": {"value": k.seeds_for_80pct_power, "method": "normal (Welch) approximation for the RMST difference, alpha 0.05 two-sided"},
-                "note": k.note,
+                "n_supervised": k.n_supervised,
+                "n_baseline": k.n_baseline,
+                "delta_median": estimate(&k.delta_median, "KM median supervised - baseline", &boot("two-sample percentile"), c),
+                "delta_rmst": estimate(&k.delta_rmst, "RMST supervised - baseline", &boot("two-sample BCa"), c),
+                "prob_improvement": estimate(&k.prob_improvement, "P(supervised sooner), ties 1/2, censored pairs by Gehan scoring", &boot("two-sample BCa"), c),
+                "logrank": {"chi2": jnum(k.logrank_chi2), "p": p_value(k.logrank_p, "Mantel log-rank, 1 df")},
+                "welch_p": p_value(k.welch_p, "Welch t on raw values, only where neither sample is censored"),
+                "p_holm": p_value(k.p_holm, "Holm step-down over all tests of this report"),
+                "seeds_for_80pct_power": k.seeds_for_80pct_power.map(power),
+                "pairing": pairing(&k.pairing),
             })
         })
         .collect();
@@ -118,12 +178,13 @@ pub fn render(model: &ReportModel) -> Value {
                 "cell_id": k.cell_id,
                 "baseline_id": k.baseline_id,
                 "measure": k.measure.name(),
-                "n_pairs": k.n_pairs,
-                "delta_mean": estimate(&k.delta_mean, "mean supervised - baseline", &boot("paired BCa"), c),
-                "prob_improvement": estimate(&k.prob_improvement, "P(supervised better), ties 1/2", &boot("paired percentile"), c),
-                "welch_p": {"value": jnum(k.welch_p), "test": "Welch t"},
-                "p_holm": {"value": jnum(k.p_holm), "method": "Holm step-down over all tests of this report"},
-                "note": k.note,
+                "n_supervised": k.n_supervised,
+                "n_baseline": k.n_baseline,
+                "delta_mean": estimate(&k.delta_mean, "mean supervised - baseline", &boot("two-sample BCa"), c),
+                "prob_improvement": estimate(&k.prob_improvement, "P(a supervised run better than a baseline run), ties 1/2", &boot("two-sample BCa"), c),
+                "welch_p": p_value(k.welch_p, "Welch t"),
+                "p_holm": p_value(k.p_holm, "Holm step-down over all tests of this report"),
+                "pairing": pairing(&k.pairing),
             })
         })
         .collect();
@@ -169,11 +230,17 @@ pub fn render(model: &ReportModel) -> Value {
             "metric": a.metric.name(),
             "splits": a.splits,
             "false_positives": a.false_positives,
-            "false_positive_rate": estimate(&a.rate, "fraction of random half splits with log-rank p < 0.05", "Wilson score", c),
+            "false_positive_rate": estimate(&a.rate, "fraction of random half splits with log-rank p < 0.05", "Wilson score over the splits of this one sample", c),
+            "threshold": AA_THRESHOLD,
+            "verdict": match a.verdict {
+                AaVerdict::Consistent => "consistent",
+                AaVerdict::TooManyRejections => "too_many_rejections",
+                AaVerdict::Uninformative => "uninformative",
+            },
         })
     });
     json!({
-        "report_version": 1,
+        "report_version": 2,
         "srl_version": env!("CARGO_PKG_VERSION"),
         "name": meta.name,
         "task": meta.task.name(),
@@ -182,7 +249,7 @@ pub fn render(model: &ReportModel) -> Value {
         "replicates": meta.replicates,
         "episodes": meta.episodes,
         "runs": meta.runs,
-        "bootstrap": {"resamples": b, "seed": meta.bootstrap.seed.to_string(), "confidence_level": c, "generator": "Xoshiro256++ seeded by mix(seed, stable_key(estimate name))"},
+        "bootstrap": {"resamples": b, "seed": meta.bootstrap.seed.to_string(), "confidence_level": c, "generator": "Xoshiro256++ seeded by mix(seed, stable_key(estimate name))", "resampling": "multiplicities over distinct values: n uniform indices (Lemire, 32 bits) when n <= 24 x categories, else sequential binomials (rand_distr)"},
         "cells": cells_json,
         "comparisons": comparisons,
         "value_comparisons": value_comparisons,
@@ -190,5 +257,21 @@ pub fn render(model: &ReportModel) -> Value {
         "notes": notes,
         "findings": findings,
         "aa_check": aa,
+        "sequential": model.sequential.as_ref().map(|q| json!({
+            "metric": q.settings.metric,
+            "target_halfwidth_delta_rmst": q.settings.delta_rmst,
+            "max_replicates": q.settings.max_replicates,
+            "pilot_replicates": q.pilot,
+            "replicates_per_cell": q.plan.per_cell(),
+            "batches": q.batches,
+            "comparisons": q.comparisons.iter().map(|p| json!({
+                "cell_id": p.cell_id,
+                "baseline_id": p.baseline_id,
+                "pilot_halfwidth": jnum(p.pilot_halfwidth),
+                "final_halfwidth": jnum(p.final_halfwidth),
+                "capped": p.capped,
+            })).collect::<Vec<_>>(),
+            "method": "batches: a comparison whose two-sample BCa interval of the RMST difference is wider than the target grows to ceil(n (h / target)^2) per cell (at least 20% more, at most max_replicates) until it reaches it",
+        })),
     })
 }

@@ -8,10 +8,10 @@ use crate::format::markdown_table;
 use crate::named::Named;
 use crate::spec::Task;
 
-use super::analysis::MetricSummary;
+use super::analysis::{AA_THRESHOLD, AaVerdict, MetricSummary, Pairing};
 use super::metric::{Measure, Metric};
 use super::model::{ReportModel, cell_title};
-use super::text::{capitalise, fmt, fmt_p, interval, median};
+use super::text::{capitalise, fmt, fmt_p, interval, median, power};
 
 /// The text of report.md.
 pub fn render(model: &ReportModel) -> String {
@@ -20,16 +20,43 @@ pub fn render(model: &ReportModel) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "# srl report: {}\n", meta.name);
     let _ = writeln!(s, "## What was run\n");
-    let _ = writeln!(
-        s,
-        "- task `{}`, {} cells × {} replicates = {} runs of {} episodes; {} environment steps in all",
-        meta.task.name(),
-        model.cells.len(),
-        meta.replicates,
-        meta.runs,
-        meta.episodes,
-        meta.env_steps
-    );
+    match &model.sequential {
+        None => {
+            let _ = writeln!(
+                s,
+                "- task `{}`, {} cells × {} replicates = {} runs of {} episodes; {} environment steps in all",
+                meta.task.name(),
+                model.cells.len(),
+                meta.replicates,
+                meta.runs,
+                meta.episodes,
+                meta.env_steps
+            );
+        }
+        Some(q) => {
+            let per_cell = q.plan.per_cell();
+            let _ = writeln!(
+                s,
+                "- task `{}`, {} cells, {} runs of {} episodes ({}–{} replicates per cell, by sequential replication); {} environment steps in all",
+                meta.task.name(),
+                model.cells.len(),
+                meta.runs,
+                meta.episodes,
+                per_cell.iter().min().copied().unwrap_or(0),
+                per_cell.iter().max().copied().unwrap_or(0),
+                meta.env_steps
+            );
+            let _ = writeln!(
+                s,
+                "- sequential replication: a pilot of {} replicates per cell, then batches until each comparison's {}% interval of Δ RMST on `{}` has a half-width of at most {} (or a cell reaches {} replicates); see \"Sequential replication\" below",
+                q.pilot,
+                model.percent(),
+                q.settings.metric,
+                fmt(q.settings.delta_rmst, 3),
+                q.settings.max_replicates
+            );
+        }
+    }
     let _ = writeln!(
         s,
         "- master seed {}, spec hash `{}` (the spec as run: `spec.toml`)",
@@ -92,21 +119,29 @@ pub fn render(model: &ReportModel) -> String {
         let _ = writeln!(s);
     }
     if let Some(aa) = &analysis.aa {
-        let ok = aa.rate.lo <= 0.05 && aa.rate.hi >= 0.05;
-        let _ = writeln!(
-            s,
-            "- A/A check: {} random half splits of cell {} (a baseline; {}) gave log-rank p < 0.05 in {} ({}) — {}.",
+        let what = format!(
+            "- A/A check: {} random half splits of cell {} (a baseline; {}) gave log-rank p < 0.05 in {} ({})",
             aa.splits,
             aa.cell_id,
             aa.metric.name(),
             aa.false_positives,
             interval(&aa.rate, 3),
-            if ok {
-                "consistent with the nominal 5%"
-            } else {
-                "⚠ not consistent with the nominal 5%"
-            }
         );
+        let threshold = fmt(100.0 * AA_THRESHOLD, 0);
+        let _ = match aa.verdict {
+            AaVerdict::Consistent => writeln!(
+                s,
+                "{what}: the test's size on data like this is within the {threshold}% that correct reports stay under (docs/coverage.md)."
+            ),
+            AaVerdict::TooManyRejections => writeln!(
+                s,
+                "{what} ⚠ above the {threshold}% that correct reports stay under (docs/coverage.md): the log-rank's p-values are liberal on data like this."
+            ),
+            AaVerdict::Uninformative => writeln!(
+                s,
+                "{what}: uninformative — the cell has fewer than 10 events or a single value, so its splits cannot show how the test behaves."
+            ),
+        };
     }
     if !model.notes.is_empty() {
         let _ = writeln!(s);
@@ -114,6 +149,7 @@ pub fn render(model: &ReportModel) -> String {
             let _ = writeln!(s, "- ⚠ cell {cell}: {note}.");
         }
     }
+    sequential_table(&mut s, model);
     paper_table(&mut s, model);
     let _ = writeln!(s, "\n## Cells\n");
     for m in 0..analysis.metrics.len() {
@@ -122,7 +158,7 @@ pub fn render(model: &ReportModel) -> String {
     battery_table(&mut s, model);
     let _ = writeln!(
         s,
-        "\n## Supervised against baseline (paired by replicate)\n"
+        "\n## Supervised against baseline (independent samples)\n"
     );
     let pct = model.percent();
     let header = [
@@ -135,7 +171,8 @@ pub fn render(model: &ReportModel) -> String {
         "log-rank p".into(),
         "Holm p".into(),
         "Welch p".into(),
-        "seeds for 80% power".into(),
+        "seeds for 80% power (log-rank)".into(),
+        "pairing ρ (paired/unpaired var.)".into(),
     ];
     let rows: Vec<Vec<String>> = analysis
         .comparisons
@@ -151,8 +188,8 @@ pub fn render(model: &ReportModel) -> String {
                 fmt_p(c.logrank_p),
                 fmt_p(c.p_holm),
                 fmt_p(c.welch_p),
-                c.seeds_for_80pct_power
-                    .map_or("—".into(), |n| n.to_string()),
+                c.seeds_for_80pct_power.map_or("—".into(), power),
+                pairing(&c.pairing),
             ]
         })
         .collect();
@@ -166,6 +203,7 @@ pub fn render(model: &ReportModel) -> String {
             format!("P(better) [{pct}%]"),
             "Welch p".into(),
             "Holm p".into(),
+            "pairing ρ (paired/unpaired var.)".into(),
         ];
         let rows: Vec<Vec<String>> = analysis
             .value_comparisons
@@ -179,6 +217,7 @@ pub fn render(model: &ReportModel) -> String {
                     interval(&c.prob_improvement, 3),
                     fmt_p(c.welch_p),
                     fmt_p(c.p_holm),
+                    pairing(&c.pairing),
                 ]
             })
             .collect();
@@ -197,6 +236,15 @@ pub fn render(model: &ReportModel) -> String {
     s
 }
 
+/// "0.003 (0.997)": the correlation of paired runs and the paired over unpaired variance.
+fn pairing(p: &Pairing) -> String {
+    if p.correlation.is_finite() {
+        format!("{:.3} ({:.3})", p.correlation, p.variance_ratio)
+    } else {
+        "—".into()
+    }
+}
+
 fn summary_table(out: &mut String, model: &ReportModel, m: usize) {
     let analysis = &model.analysis;
     let metric = analysis.metrics[m];
@@ -213,7 +261,7 @@ fn summary_table(out: &mut String, model: &ReportModel, m: usize) {
         "cell".to_string(),
         "role".into(),
         "n".into(),
-        format!("observed (Wilson {pct}%)"),
+        format!("observed (modified Wilson {pct}%)"),
         format!("KM median [{pct}%]"),
         format!("RMST [BCa {pct}%]"),
         format!("ERT [{pct}%]"),
@@ -242,6 +290,52 @@ fn summary_table(out: &mut String, model: &ReportModel, m: usize) {
         })
         .collect();
     out.push_str(&markdown_table(&header, &rows));
+}
+
+/// The plan of sequential replication beside what it achieved.
+fn sequential_table(s: &mut String, model: &ReportModel) {
+    let Some(q) = &model.sequential else {
+        return;
+    };
+    let _ = writeln!(s, "\n### Sequential replication\n");
+    let rows: Vec<Vec<String>> = q
+        .comparisons
+        .iter()
+        .map(|p| {
+            let runs = |cell: usize| q.plan.replicates(cell).to_string();
+            let reached = if p.final_halfwidth <= q.settings.delta_rmst {
+                "yes"
+            } else if p.capped {
+                "no: max_replicates reached"
+            } else {
+                "no"
+            };
+            vec![
+                p.cell_id.to_string(),
+                p.baseline_id.to_string(),
+                fmt(p.pilot_halfwidth, 3),
+                format!("{} / {}", runs(p.cell_id), runs(p.baseline_id)),
+                fmt(p.final_halfwidth, 3),
+                reached.into(),
+            ]
+        })
+        .collect();
+    let _ = writeln!(
+        s,
+        "{} batches; a comparison short of its target grows to ⌈n·(h/target)²⌉ per cell (at least 20% more) until it reaches it or max_replicates. The rule reads the interval's width only, never where it lies.\n",
+        q.batches
+    );
+    s.push_str(&markdown_table(
+        &[
+            "cell",
+            "baseline",
+            "pilot half-width",
+            "replicates (supervised / baseline)",
+            "final half-width",
+            "target reached",
+        ],
+        &rows,
+    ));
 }
 
 fn paper_table(s: &mut String, model: &ReportModel) {
@@ -402,22 +496,22 @@ fn methods(s: &mut String) {
     let _ = writeln!(s, "## Methods\n");
     let _ = writeln!(
         s,
-        "- A run that never converges within the budget is **censored** at the budget: it is neither dropped nor averaged as if it had converged then. Time-to-event metrics use Kaplan–Meier; medians come with the Brookmeyer–Crowley interval from log-log pointwise bands and are reported as \"> budget\" when fewer than half the runs converged."
+        "- A run that never converges within the budget is **censored** at the budget: it is neither dropped nor averaged as if it had converged then. Time-to-event metrics use Kaplan–Meier; medians come with the Brookmeyer–Crowley interval from log-log pointwise bands and are reported as \"> budget\" when fewer than half the runs converged. On integer times (episodes, steps) that interval is conservative: the coverage harness measures 96–100% for a nominal 95% (docs/coverage.md)."
     );
     let _ = writeln!(
         s,
-        "- RMST is the restricted mean to the horizon (the area under the Kaplan–Meier curve, i.e. E[min(T, horizon)]), with a BCa bootstrap interval; ERT = RMST / converged fraction, with a percentile bootstrap interval; the converged fraction has a Wilson interval; \"mean of observed only\" (Student t) is over converged runs only."
+        "- RMST is the restricted mean to the horizon (the area under the Kaplan–Meier curve, i.e. E[min(T, horizon)]), with a BCa bootstrap interval; where no run had the event its interval is the Clopper–Pearson bound τ·(1 − p̂ᵤ) ≤ RMST ≤ τ, and with fewer than 5 events its lower end is widened to that bound. ERT = RMST / converged fraction, with a BCa interval (∞ where resamples without an event make it unbounded); the converged fraction has Wilson's interval with Brown, Cai & DasGupta's Poisson ends near 0 and 1 (Wilson's alone covers 84% at p = 0.994 with 30 runs); \"mean of observed only\" (Student t) is over converged runs only."
     );
     let _ = writeln!(
         s,
-        "- Comparisons pair replicate k of a supervised cell with replicate k of its baseline (they share their environment and exploration seeds) and resample pairs: percentile intervals for the difference of medians and P(sooner), BCa for the RMST difference. P(supervised converges sooner) counts ties ½ and scores censored pairs by Gehan's rule. The log-rank test (1 df) is unpaired; its p-values are Holm-adjusted over every comparison in this report. Welch's t is shown only where neither sample is censored."
+        "- Comparisons treat a supervised cell and its baseline as **independent samples** and resample each on its own: percentile intervals for the difference of medians, two-sample BCa for the RMST difference and P(sooner). Runs of the same replicate share their environment and exploration seeds, but that buys nothing: the last column of the comparison table measures it (the correlation of the pairs' restricted values and the paired over the unpaired variance of the difference, near 0 and 1). P(supervised converges sooner) counts ties ½ and scores censored pairs by Gehan's rule; near 0 or 1 (fewer than one discordant run expected in the smaller arm) no interval holds its coverage and it is flagged. The log-rank test (1 df) gives the p-values, Holm-adjusted over every test in this report and printed no smaller than 1e-15; Welch's t is shown only where neither sample is censored."
     );
     let _ = writeln!(
         s,
-        "- Seeds for 80% power: the normal (Welch) approximation n = (z₀.₉₇₅ + z₀.₈)²(s₁² + s₂²)/Δ² on min(T, horizon). The A/A check splits the largest baseline cell in random halves and counts log-rank p < 0.05."
+        "- Seeds for 80% power are for the log-rank at α = 0.05, by simulation: both arms are resampled at a candidate size, the rejections of 400 simulated sweeps counted, and the size searched (Schoenfeld's approximation to start, then bisection to 2%); never below the 3 runs per arm at which the log-rank can reject at all. The A/A check splits the largest baseline cell in random halves and counts log-rank p < 0.05, the test's size on data like this; it warns above 8%, the level fewer than 5% of correct reports exceed (docs/coverage.md)."
     );
     let _ = writeln!(
         s,
-        "- Every bootstrap draws from Xoshiro256++ seeded by the recorded seed mixed with a stable key of the estimate, so the report is byte-identical for the same runs."
+        "- A resample is drawn as multiplicities over the sample's distinct values (n uniform indices, or sequential binomials where n is large), from Xoshiro256++ seeded by the recorded seed mixed with a stable key of the estimate, so the report is byte-identical for the same runs."
     );
 }

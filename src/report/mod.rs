@@ -12,6 +12,7 @@ pub mod json;
 pub mod markdown;
 pub mod metric;
 pub mod model;
+pub mod sequential;
 pub mod svg;
 pub mod tables;
 pub mod text;
@@ -43,6 +44,21 @@ pub struct ReportInputs {
 pub fn load(dir: &SweepDir) -> Result<ReportInputs> {
     let experiment = dir.recorded_experiment()?;
     let runs = read_runs(&dir.file("runs.csv"), &experiment)?;
+    let cfg = analysis::bootstrap_config(experiment.spec());
+    if let Some(second) = sequential::plan(&experiment, &runs, &cfg) {
+        for cell in experiment.cells() {
+            let present = runs.iter().filter(|r| r.cell_id == cell.id).count() as u32;
+            let planned = second.plan.replicates(cell.id);
+            if present != planned {
+                return Err(Error::Input(format!(
+                    "{}: cell {} has {present} replicates, but sequential replication plans {planned}{} from its batches; run the sweep again with --resume",
+                    dir.file("runs.csv").display(),
+                    cell.id,
+                    if second.complete { "" } else { " or more" }
+                )));
+            }
+        }
+    }
     let curves = read_curves(&dir.file("curves.csv"))?;
     let impulse = read_impulse(&dir.file("impulse.csv"))?;
     Ok(ReportInputs {

@@ -17,11 +17,13 @@ use crate::sweep::{Cell, CurveMetric, Experiment, RunRecord, World};
 use crate::train::Bootstrap;
 use crate::train::cartpole::entry_commands;
 
-use super::analysis::{Analysis, Comparison, analyse};
+use super::analysis::{Analysis, Caveat, Comparison, analyse};
 use super::data::{CurveRow, ImpulseRow};
 use super::metric::{Measure, Metric};
+use super::sequential::{self, SequentialPlan};
 use super::text::{fmt, fmt_p, interval, median, percent};
 use super::values::ValueComparison;
+use crate::stats::power::SeedsForPower;
 
 /// One line with a band: points (x, centre, lower, upper).
 #[derive(Debug, Clone, PartialEq)]
@@ -240,6 +242,8 @@ pub struct ReportModel {
     pub lq: Vec<LqResult>,
     /// The figures, in report order.
     pub figures: Vec<Figure>,
+    /// Sequential replication's plan, when the spec asks for it.
+    pub sequential: Option<SequentialPlan>,
 }
 
 impl ReportModel {
@@ -287,6 +291,7 @@ impl ReportModel {
             analysis,
             lq,
             figures: Vec::new(),
+            sequential: sequential::plan(experiment, runs, &bootstrap),
         };
         model.findings = findings(&model);
         model.figures = figures(experiment, &model, curves, impulse, runs);
@@ -452,14 +457,34 @@ fn finding(model: &ReportModel, c: &Comparison) -> Finding {
         fmt_p(c.logrank_p),
         fmt_p(c.p_holm),
     );
-    let replicates = meta.replicates;
     let mut warnings = Vec::new();
-    if let Some(note) = &c.note {
-        warnings.push(note.clone());
-    } else if u64::from(replicates) < 30 {
+    let smaller = sup.n.min(base.n);
+    if (2..30).contains(&smaller) {
         warnings.push(format!(
-            "only {replicates} replicates per cell: intervals are wide"
+            "only {smaller} runs in the smaller arm: intervals are wide"
         ));
+    }
+    let delta_median_caveat = c
+        .delta_median
+        .caveat
+        .filter(|_| sup.km_median.value.is_finite() && base.km_median.value.is_finite());
+    let caveats = [
+        ("Δ median", delta_median_caveat),
+        ("Δ RMST", c.delta_rmst.caveat),
+        ("P(sooner)", c.prob_improvement.caveat),
+    ];
+    let mut seen = Vec::new();
+    for (what, caveat) in caveats {
+        if let Some(k) = caveat {
+            if k == Caveat::OneReplicate {
+                if !seen.contains(&k) {
+                    warnings.push(k.warning().to_string());
+                }
+            } else {
+                warnings.push(format!("{what}: {}", k.warning()));
+            }
+            seen.push(k);
+        }
     }
     for (who, m) in [("baseline", base), ("supervised", sup)] {
         if m.n_observed * 2 < m.n {
@@ -475,10 +500,14 @@ fn finding(model: &ReportModel, c: &Comparison) -> Finding {
             warnings.push(format!("{who}: {note}"));
         }
     }
-    if let Some(n) = c.seeds_for_80pct_power
-        && n > u64::from(replicates)
-    {
-        warnings.push(format!("the effect is small for {replicates} replicates: about {n} per cell are needed for 80% power"));
+    match c.seeds_for_80pct_power {
+        Some(SeedsForPower::Needed(n)) if n > smaller && smaller >= 2 => warnings.push(format!(
+            "the log-rank has under 80% power at this size: about {n} runs per cell would reach it (simulated from these samples)"
+        )),
+        Some(SeedsForPower::Beyond(max)) => warnings.push(format!(
+            "the observed difference is too small to detect: the log-rank does not reach 80% power even with {max} runs per cell"
+        )),
+        _ => {}
     }
     if c.delta_rmst.lo <= 0.0 && c.delta_rmst.hi >= 0.0 {
         warnings.push("the interval of the RMST difference includes 0".to_string());
@@ -517,7 +546,14 @@ fn value_finding(model: &ReportModel, c: &ValueComparison) -> Finding {
         fmt_p(c.p_holm),
     );
     let mut warnings = Vec::new();
-    warnings.extend(c.note.clone());
+    for (what, caveat) in [
+        ("Δ mean", c.delta_mean.caveat),
+        ("P(better)", c.prob_improvement.caveat),
+    ] {
+        if let Some(k) = caveat {
+            warnings.push(format!("{what}: {}", k.warning()));
+        }
+    }
     if c.delta_mean.lo <= 0.0 && c.delta_mean.hi >= 0.0 {
         warnings.push("the interval of the difference includes 0".to_string());
     }

@@ -8,6 +8,8 @@ use crate::sweep::outputs::{axis_columns, fields_of};
 
 use super::analysis::Interval;
 use super::model::ReportModel;
+use super::text::P_FLOOR;
+use crate::stats::power::{NoPower, SeedsForPower};
 
 fn role(cell: &Cell) -> &'static str {
     if cell.is_baseline() {
@@ -21,7 +23,15 @@ fn triple(i: &Interval) -> [String; 3] {
     [num(i.value), num(i.lo), num(i.hi)]
 }
 
-const EMPTY3: [&str; 3] = ["", "", ""];
+/// An interval's caveat as a CSV field (`none` when it has none).
+fn caveat(i: &Interval) -> String {
+    i.caveat.map_or("none".into(), |c| c.name().to_string())
+}
+
+/// A p-value as written: no smaller than [`P_FLOOR`], which any CSV reader recovers.
+fn p_value(p: f64) -> String {
+    num(if p.is_finite() { p.max(P_FLOOR) } else { p })
+}
 
 /// The bytes of summary.csv: one row per cell; the e_conv family unprefixed, the other metrics
 /// and the measures prefixed with their name.
@@ -50,6 +60,7 @@ pub fn summary_csv(model: &ReportModel) -> Result<Vec<u8>> {
             header.push(format!("{p}{family}"));
             header.push(format!("{p}{family}_lo"));
             header.push(format!("{p}{family}_hi"));
+            header.push(format!("{p}{family}_caveat"));
         }
     }
     for measure in &analysis.measures {
@@ -72,6 +83,7 @@ pub fn summary_csv(model: &ReportModel) -> Result<Vec<u8>> {
             row.push(s.n_observed.to_string());
             for i in [&s.fraction, &s.km_median, &s.rmst, &s.ert, &s.mean_observed] {
                 row.extend(triple(i));
+                row.push(caveat(i));
             }
         }
         for s in &analysis.value_summaries[cell.id] {
@@ -97,37 +109,46 @@ pub fn comparisons_csv(model: &ReportModel) -> Result<Vec<u8>> {
         "baseline_id",
         "metric",
         "kind",
-        "n_pairs",
+        "n_supervised",
+        "n_baseline",
         "delta_median",
         "delta_median_lo",
         "delta_median_hi",
+        "delta_median_caveat",
         "delta_rmst",
         "delta_rmst_lo",
         "delta_rmst_hi",
+        "delta_rmst_caveat",
         "delta_mean",
         "delta_mean_lo",
         "delta_mean_hi",
+        "delta_mean_caveat",
         "prob_improvement",
         "prob_improvement_lo",
         "prob_improvement_hi",
+        "prob_improvement_caveat",
         "logrank_chi2",
         "logrank_p",
         "welch_p",
         "p_holm",
         "seeds_for_80pct_power",
-        "note",
+        "power_status",
+        "pair_correlation",
+        "pair_variance_ratio",
     ]);
-    let start = |cell_id: usize, baseline_id: usize, metric: &str, kind: &str, n: u64| {
+    let start = |cell_id: usize, baseline_id: usize, metric: &str, kind: &str, n: (u64, u64)| {
         let mut row = vec![cell_id.to_string()];
         row.extend(fields_of(task, model.meta.episodes, &model.cells[cell_id]));
         row.extend([
             baseline_id.to_string(),
             metric.to_string(),
             kind.to_string(),
-            n.to_string(),
+            n.0.to_string(),
+            n.1.to_string(),
         ]);
         row
     };
+    let empty4 = || ["", "", "", ""].map(String::from);
     let mut rows = Vec::new();
     for c in &analysis.comparisons {
         let mut row = start(
@@ -135,20 +156,38 @@ pub fn comparisons_csv(model: &ReportModel) -> Result<Vec<u8>> {
             c.baseline_id,
             c.metric.name(),
             "time_to_event",
-            c.n_pairs,
+            (c.n_supervised, c.n_baseline),
         );
-        row.extend(triple(&c.delta_median));
-        row.extend(triple(&c.delta_rmst));
-        row.extend(EMPTY3.map(String::from));
+        for i in [&c.delta_median, &c.delta_rmst] {
+            row.extend(triple(i));
+            row.push(caveat(i));
+        }
+        row.extend(empty4());
         row.extend(triple(&c.prob_improvement));
+        row.push(caveat(&c.prob_improvement));
+        let (seeds, status) = match c.seeds_for_80pct_power {
+            None => (String::new(), "not_computed".to_string()),
+            Some(SeedsForPower::Needed(n)) => (n.to_string(), "needed".to_string()),
+            Some(SeedsForPower::Beyond(max)) => (String::new(), format!("beyond_{max}")),
+            Some(SeedsForPower::NotEstimable(why)) => (
+                String::new(),
+                match why {
+                    NoPower::NoEvents => "no_events",
+                    NoPower::NoDifference => "no_difference",
+                    NoPower::TooFewRuns => "too_few_runs",
+                }
+                .to_string(),
+            ),
+        };
         row.extend([
             num(c.logrank_chi2),
-            num(c.logrank_p),
-            num(c.welch_p),
-            num(c.p_holm),
-            c.seeds_for_80pct_power
-                .map_or(String::new(), |n| n.to_string()),
-            c.note.clone().unwrap_or_default(),
+            p_value(c.logrank_p),
+            p_value(c.welch_p),
+            p_value(c.p_holm),
+            seeds,
+            status,
+            num(c.pairing.correlation),
+            num(c.pairing.variance_ratio),
         ]);
         rows.push(row);
     }
@@ -158,19 +197,23 @@ pub fn comparisons_csv(model: &ReportModel) -> Result<Vec<u8>> {
             c.baseline_id,
             c.measure.name(),
             "value",
-            c.n_pairs,
+            (c.n_supervised, c.n_baseline),
         );
-        row.extend(EMPTY3.map(String::from));
-        row.extend(EMPTY3.map(String::from));
+        row.extend(empty4());
+        row.extend(empty4());
         row.extend(triple(&c.delta_mean));
+        row.push(caveat(&c.delta_mean));
         row.extend(triple(&c.prob_improvement));
+        row.push(caveat(&c.prob_improvement));
         row.extend([
             String::new(),
             String::new(),
-            num(c.welch_p),
-            num(c.p_holm),
+            p_value(c.welch_p),
+            p_value(c.p_holm),
             String::new(),
-            c.note.clone().unwrap_or_default(),
+            String::new(),
+            num(c.pairing.correlation),
+            num(c.pairing.variance_ratio),
         ]);
         rows.push(row);
     }

@@ -3,6 +3,10 @@
 //! when their encodings are equal (comments, key order, spelling of numbers and the `[report]`
 //! settings aside), and the spec hash recorded in every output is a stable key of it.
 //!
+//! How many replicates are run is not part of it (nor the sequential-replication settings that
+//! plan them): replicate k of a cell is the same run whatever the count, so a sweep resumed with
+//! more replicates keeps every run it has.
+//!
 //! The encoding is written by hand, never derived from `Debug`, so renaming a field does not
 //! change it. Its hash is pinned for every shipped spec in a test: a change to this file that
 //! alters one is a visible, value-breaking decision.
@@ -14,7 +18,7 @@ use crate::named::Named;
 use crate::seed::stable_key;
 
 /// Version of the encoding; part of the encoded text.
-pub const ENCODING: &str = "srl-spec v2";
+pub const ENCODING: &str = "srl-spec v3";
 
 fn number(v: f64) -> String {
     // `{:?}` is Rust's shortest round-trip form with a `.0` on integers: stable and exact.
@@ -39,7 +43,6 @@ pub fn encode(spec: &Spec) -> String {
     line("encoding", string(ENCODING));
     line("task", string(spec.task.name()));
     line("seed", spec.seed.to_string());
-    line("replicates", spec.replicates.to_string());
     line("episodes", spec.episodes.to_string());
     line("curve_points", spec.curve_points.to_string());
     let a = &spec.agent;
@@ -161,5 +164,23 @@ mod tests {
         let a = spec("task = \"gridworld\"\nname = \"a\"\n");
         let b = spec("task = \"gridworld\"\nname = \"b\"\n[report]\nbootstrap_resamples = 20000\n");
         assert_eq!(hash(&a), hash(&b));
+    }
+
+    #[test]
+    fn the_number_of_replicates_is_not_part_of_the_experiment() {
+        let a = spec("task = \"gridworld\"\nreplicates = 30\n");
+        let b = spec(
+            "task = \"gridworld\"\nreplicates = 100\n[sweep]\nsupervisor_fraction = [0.0, 1.0]\n",
+        );
+        let c = spec(
+            "task = \"gridworld\"\nreplicates = 10\n[sweep]\nsupervisor_fraction = [0.0, 1.0]\ntarget_halfwidth = { metric = \"e_conv\", delta_rmst = 1.5 }\nmax_replicates = 400\n",
+        );
+        assert_ne!(hash(&a), hash(&b));
+        assert_eq!(hash(&b), hash(&c));
+        let s = c.sequential.expect("sequential replication");
+        assert_eq!(
+            (s.metric.as_str(), s.delta_rmst, s.max_replicates),
+            ("e_conv", 1.5, 400)
+        );
     }
 }

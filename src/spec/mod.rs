@@ -298,6 +298,35 @@ impl CartPoleSpec {
     }
 }
 
+/// Sequential replication (`[sweep] target_halfwidth`, `max_replicates`): a two-stage design.
+/// The spec's `replicates` are a pilot; from the pilot's interval of each comparison's RMST
+/// difference on `metric` the runs per cell that reach the target half-width are planned
+/// (n = ⌈n₁·(h₁/target)²⌉, at most `max_replicates`), and run. The plan depends on the pilot
+/// alone, so the same seeds give the same plan and the same bytes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sequential {
+    /// The time-to-event metric whose comparisons are planned (`e_conv`, ...).
+    pub metric: String,
+    /// Target half-width of the 95% interval of Δ RMST, in the metric's unit.
+    pub delta_rmst: f64,
+    /// The most replicates any cell runs.
+    pub max_replicates: u32,
+}
+
+/// The time-to-event metrics of `task` by name, in report order (the report's `Metric`s).
+pub fn time_metric_names(task: Task) -> &'static [&'static str] {
+    match task {
+        Task::Gridworld => &["e_conv", "e_find"],
+        _ => &[
+            "e_conv",
+            "e_find",
+            "catch_steps",
+            "recovery_2deg",
+            "recovery_5deg",
+        ],
+    }
+}
+
 /// The `[report]` table: how the statistics are computed.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ReportSpec {
@@ -389,6 +418,8 @@ pub struct Spec {
     pub agent: AgentSpec,
     /// `[sweep]`.
     pub axes: Axes,
+    /// `[sweep] target_halfwidth`: sequential replication, when asked for.
+    pub sequential: Option<Sequential>,
     /// `[gridworld]`.
     pub gridworld: GridSpec,
     /// Waypoint sets by name, the built-in `paper` included.
@@ -447,6 +478,7 @@ impl Spec {
                 swingup: SwingUpEdges::default(),
             },
             lq: LqWeights::default(),
+            sequential: None,
             report: ReportSpec {
                 bootstrap_resamples: 10_000,
                 confidence: 0.95,

@@ -96,6 +96,83 @@ fn read_sweep(mut t: TableHelper<'_>, c: &mut Collector<'_>, spec: &mut Spec) {
             spec.axes.set(axis, values);
         }
     }
+    let target = t.item(c, "target_halfwidth").is_some();
+    let max = t.int_in(c, "max_replicates", COUNT).map(|v| v as u32);
+    if target {
+        let mut h = t.table(c, "target_halfwidth", Section::Sweep);
+        let names = super::time_metric_names(spec.task);
+        let metric = match h.get::<String>(c, "metric") {
+            Some((m, _)) if names.contains(&m.as_str()) => Some(m),
+            Some((m, loc)) => {
+                c.error(
+                    Section::Sweep,
+                    loc,
+                    format!(
+                        "sweep.target_halfwidth.metric: {m:?} is not a time-to-event metric of task {} (one of {})",
+                        spec.task.name(),
+                        names.join(", ")
+                    ),
+                );
+                None
+            }
+            None => {
+                let loc = c.spans.get("sweep.target_halfwidth");
+                if let Some(loc) = loc {
+                    c.error(
+                        Section::Sweep,
+                        loc,
+                        format!(
+                            "sweep.target_halfwidth: needs `metric` (one of {})",
+                            names.join(", ")
+                        ),
+                    );
+                }
+                None
+            }
+        };
+        let mut delta = f64::NAN;
+        h.set_in(c, "delta_rmst", &mut delta, POSITIVE);
+        if delta.is_nan()
+            && h.item(c, "delta_rmst").is_none()
+            && let Some(loc) = c.spans.get("sweep.target_halfwidth")
+        {
+            c.error(
+                Section::Sweep,
+                loc,
+                "sweep.target_halfwidth: needs `delta_rmst`, the target half-width of the RMST difference's interval (in the metric's unit)",
+            );
+        }
+        h.finish(c);
+        let max_replicates = max.unwrap_or(spec.replicates.saturating_mul(10));
+        if max_replicates < spec.replicates
+            && let Some(loc) = c.spans.get("sweep.max_replicates")
+        {
+            c.error(
+                Section::Sweep,
+                loc,
+                format!(
+                    "sweep.max_replicates: {max_replicates} is below replicates = {} (the pilot); raise it, or lower replicates",
+                    spec.replicates
+                ),
+            );
+        } else if let Some(metric) = metric
+            && delta.is_finite()
+        {
+            spec.sequential = Some(super::Sequential {
+                metric,
+                delta_rmst: delta,
+                max_replicates,
+            });
+        }
+    } else if max.is_some()
+        && let Some(loc) = c.spans.get("sweep.max_replicates")
+    {
+        c.error(
+            Section::Sweep,
+            loc,
+            "sweep.max_replicates: only means something with `target_halfwidth` (sequential replication); remove it, or add target_halfwidth = { metric = \"e_conv\", delta_rmst = 1.0 }",
+        );
+    }
     t.finish(c);
 }
 

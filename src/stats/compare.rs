@@ -1,7 +1,7 @@
 //! Comparing two samples: probability of improvement (Mann–Whitney with Gehan's scoring of
-//! censored pairs), Welch's t-test, Holm's adjustment and a Welch power approximation.
+//! censored pairs), Welch's t-test and Holm's adjustment.
 
-use statrs::distribution::{ContinuousCDF, Normal, StudentsT};
+use statrs::distribution::{ContinuousCDF, StudentsT};
 
 use super::descriptive::{mean, variance};
 use super::survival::TimeToEvent;
@@ -114,14 +114,53 @@ pub fn holm(p_values: &[f64]) -> Vec<f64> {
     adjusted
 }
 
-/// Replicates per group for a two-sided test at level `alpha` to detect a difference in means
-/// `delta` with power `power`, by the normal (Welch) approximation
-/// n = (z_{1−α/2} + z_{power})² · (s_a² + s_b²) / δ². `None` when δ = 0.
-pub fn seeds_for_power(delta: f64, var_a: f64, var_b: f64, alpha: f64, power: f64) -> Option<u64> {
-    if delta == 0.0 || !delta.is_finite() || !(var_a + var_b).is_finite() {
-        return None;
+/// How much pairing runs of the same replicate would have bought: the correlation of the two
+/// cells' restricted values min(T, horizon) by replicate, and Var(s − b) / (Var(s) + Var(b)),
+/// the paired variance of a difference relative to the unpaired one. Measured, not assumed: the
+/// report analyses the cells as independent samples.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pairing {
+    /// Replicates present in both cells.
+    pub pairs: u64,
+    /// Pearson's correlation (NaN when a cell has no variation).
+    pub correlation: f64,
+    /// Paired over unpaired variance of the difference.
+    pub variance_ratio: f64,
+}
+
+impl Pairing {
+    /// The pairing of `s` and `b` by index (NaN with fewer than 2 pairs).
+    pub fn measure(s: &[f64], b: &[f64]) -> Pairing {
+        let n = s.len().min(b.len());
+        let (s, b) = (&s[..n], &b[..n]);
+        let nf = n as f64;
+        let (ms, mb) = (s.iter().sum::<f64>() / nf, b.iter().sum::<f64>() / nf);
+        let (mut vs, mut vb, mut c) = (0.0, 0.0, 0.0);
+        for (x, y) in s.iter().zip(b) {
+            vs += (x - ms) * (x - ms);
+            vb += (y - mb) * (y - mb);
+            c += (x - ms) * (y - mb);
+        }
+        let (correlation, variance_ratio) = if n < 2 {
+            (f64::NAN, f64::NAN)
+        } else {
+            (c / (vs * vb).sqrt(), (vs + vb - 2.0 * c) / (vs + vb))
+        };
+        Pairing {
+            pairs: n as u64,
+            correlation,
+            variance_ratio,
+        }
     }
-    let normal = Normal::standard();
-    let z = normal.inverse_cdf(1.0 - alpha / 2.0) + normal.inverse_cdf(power);
-    Some(((z * z * (var_a + var_b) / (delta * delta)).ceil() as u64).max(2))
+}
+
+/// Below this many expected discordant runs in the smaller arm, min(n)·min(p, 1 − p), an
+/// interval for P(sooner) is flagged as at the boundary.
+pub const BOUNDARY_RUNS: f64 = 3.0;
+
+/// Whether P(sooner) = `p` from `n_s` and `n_b` runs is too near 0 or 1 for any interval to
+/// hold its coverage: fewer than [`BOUNDARY_RUNS`] discordant runs expected in the smaller arm,
+/// where the coverage harness measures the bootstrap intervals below 93%.
+pub fn at_boundary(p: f64, n_s: u64, n_b: u64) -> bool {
+    n_s.min(n_b) as f64 * p.min(1.0 - p) < BOUNDARY_RUNS
 }

@@ -5,9 +5,11 @@
 pub mod bootstrap;
 pub mod compare;
 pub mod descriptive;
+pub mod power;
 pub mod proportion;
+pub mod resample;
 pub mod survival;
 
 pub use descriptive::{ConfidenceInterval, Estimate, mean, quantile, t_interval, variance};
-pub use proportion::wilson;
+pub use proportion::{clopper_pearson, modified_wilson, wilson};
 pub use survival::{KaplanMeier, LogRank, TimeToEvent, log_rank};

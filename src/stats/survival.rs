@@ -143,9 +143,20 @@ impl KaplanMeier {
             .map(|(_, &t)| t)
     }
 
-    /// The median: the first time at which S ≤ 0.5; `None` when fewer than half had the event.
+    /// The median: the first time at which S ≤ ½; `None` when fewer than half had the event.
+    ///
+    /// S is compared with ½ exactly, as the rational ∏(nᵢ − dᵢ)/nᵢ kept in lowest terms: the
+    /// float running product can land a hair above ½ where S is exactly ½ (0.5000000000000001)
+    /// and report the next event time. Should the rational outgrow 128 bits (thousands of
+    /// factors with censoring between events), the float is compared with ½ within 8·k ulps of
+    /// its k factors, which bounds the product's rounding error (each factor and product is
+    /// correctly rounded, so the relative error is below k·2⁻⁵³).
     pub fn median(&self) -> Option<f64> {
-        self.first_at_or_below(self.survival.iter().copied(), 0.5)
+        let mut crossing = HalfCrossing::default();
+        (0..self.times.len())
+            .filter(|&i| self.events[i] > 0)
+            .find(|&i| crossing.step(self.at_risk[i], self.events[i], self.survival[i]))
+            .map(|i| self.times[i])
     }
 
     /// The median's interval: the times at which the lower and upper log-log bands first reach
@@ -174,6 +185,59 @@ impl KaplanMeier {
         }
         area + previous_s * (tau - previous_time)
     }
+}
+
+/// Whether a Kaplan–Meier product has reached ½, decided exactly: the product ∏(nᵢ − dᵢ)/nᵢ is
+/// kept as a rational in lowest terms, and where it outgrows 128 bits the float product is
+/// compared with ½ within 8·k ulps of its k factors (see [`KaplanMeier::median`]).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct HalfCrossing {
+    num: u128,
+    den: u128,
+    exact: bool,
+    factors: u32,
+}
+
+impl Default for HalfCrossing {
+    fn default() -> Self {
+        HalfCrossing {
+            num: 1,
+            den: 1,
+            exact: true,
+            factors: 0,
+        }
+    }
+}
+
+impl HalfCrossing {
+    /// Multiplies in the factor (n − d)/n of a time with `d` > 0 events among `n` at risk, whose
+    /// float product is `survival`; returns whether the product is now ≤ ½.
+    pub(crate) fn step(&mut self, n: u64, d: u64, survival: f64) -> bool {
+        let (n, d) = (u128::from(n), u128::from(d));
+        self.factors += 1;
+        if self.exact {
+            match (self.num.checked_mul(n - d), self.den.checked_mul(n)) {
+                (Some(a), Some(b)) => {
+                    let g = gcd(a, b).max(1);
+                    (self.num, self.den) = (a / g, b / g);
+                }
+                _ => self.exact = false,
+            }
+        }
+        if self.exact {
+            self.num <= self.den - self.num
+        } else {
+            let tolerance = 8.0 * f64::from(self.factors) * f64::EPSILON;
+            survival <= 0.5 * (1.0 + tolerance)
+        }
+    }
+}
+
+fn gcd(mut a: u128, mut b: u128) -> u128 {
+    while b != 0 {
+        (a, b) = (b, a % b);
+    }
+    a
 }
 
 /// The result of a log-rank test.
@@ -224,6 +288,12 @@ pub fn log_rank(a: &[TimeToEvent], b: &[TimeToEvent]) -> LogRank {
         n_a -= leave_a;
         n_b -= leave_b;
     }
+    log_rank_from(observed_minus_expected, variance)
+}
+
+/// The test from group a's observed − expected events and their variance: χ² = (O − E)²/V on one
+/// degree of freedom; χ² = 0, p = 1 where V = 0 (no events, or no one left to compare).
+pub fn log_rank_from(observed_minus_expected: f64, variance: f64) -> LogRank {
     if variance <= 0.0 {
         return LogRank {
             statistic: 0.0,

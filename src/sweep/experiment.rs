@@ -59,6 +59,47 @@ pub struct Replay {
     pub impulse_trace: Option<Vec<(f32, f32)>>,
 }
 
+/// How many replicates each cell runs: a sweep's plan. Every cell runs replicates
+/// 0..replicates(cell), so a plan is a count per cell.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Plan {
+    per_cell: Vec<u32>,
+}
+
+impl Plan {
+    /// `replicates` in each of `cells` cells.
+    pub fn uniform(cells: usize, replicates: u32) -> Self {
+        Plan {
+            per_cell: vec![replicates; cells],
+        }
+    }
+
+    /// The plan with these counts per cell.
+    pub fn from_counts(per_cell: Vec<u32>) -> Self {
+        Plan { per_cell }
+    }
+
+    /// Replicates of cell `cell`.
+    pub fn replicates(&self, cell: usize) -> u32 {
+        self.per_cell[cell]
+    }
+
+    /// Replicates per cell, in cell order.
+    pub fn per_cell(&self) -> &[u32] {
+        &self.per_cell
+    }
+
+    /// Runs in all.
+    pub fn total(&self) -> u64 {
+        self.per_cell.iter().map(|&r| u64::from(r)).sum()
+    }
+
+    /// Whether every cell runs the same number of replicates.
+    pub fn is_uniform(&self) -> bool {
+        self.per_cell.windows(2).all(|w| w[0] == w[1])
+    }
+}
+
 /// A finished sweep run: its metrics and block-mean learning curves.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FinishedRun {
@@ -83,7 +124,11 @@ impl Experiment {
     /// the LQ design (cart-pole) and the run-count limit, each reported at its place in the spec.
     pub fn new(spec: Spec) -> Result<Experiment, Diagnostics> {
         let cells = expand(&spec);
-        let runs = cells.len() as u64 * u64::from(spec.replicates);
+        let width = spec
+            .sequential
+            .as_ref()
+            .map_or(spec.replicates, |s| s.max_replicates.max(spec.replicates));
+        let runs = cells.len() as u64 * u64::from(width);
         if runs > spec.max_runs {
             return Err(Diagnostics::one(spec.diagnostic(
                 &["replicates", "max_runs"],
@@ -140,20 +185,63 @@ impl Experiment {
         &self.world
     }
 
-    /// Total runs: cells × replicates.
+    /// Runs of the spec's `replicates` per cell: the whole sweep, or the pilot of sequential
+    /// replication.
     pub fn n_runs(&self) -> u64 {
         self.cells.len() as u64 * u64::from(self.spec.replicates)
     }
 
-    /// The cell and replicate of `run_id` (< [`Self::n_runs`]).
+    /// The most replicates a cell can run: `replicates`, or `max_replicates` under sequential
+    /// replication. Run ids are laid out cell by cell in blocks of this size.
+    pub fn width(&self) -> u32 {
+        self.spec
+            .sequential
+            .as_ref()
+            .map_or(self.spec.replicates, |s| {
+                s.max_replicates.max(self.spec.replicates)
+            })
+    }
+
+    /// The number of possible run ids: cells × [`Self::width`].
+    pub fn id_space(&self) -> u64 {
+        self.cells.len() as u64 * u64::from(self.width())
+    }
+
+    /// The cell and replicate of `run_id` (< [`Self::id_space`]).
     pub fn locate(&self, run_id: u64) -> (&Cell, u32) {
-        let r = u64::from(self.spec.replicates);
+        let r = u64::from(self.width());
         (&self.cells[(run_id / r) as usize], (run_id % r) as u32)
     }
 
-    /// The run id of replicate `replicate` of `cell`.
+    /// The run id of replicate `replicate` of `cell` (cell-major: the order of runs.csv).
     pub fn run_id(&self, cell: &Cell, replicate: u32) -> u64 {
-        cell.id as u64 * u64::from(self.spec.replicates) + u64::from(replicate)
+        cell.id as u64 * u64::from(self.width()) + u64::from(replicate)
+    }
+
+    /// The position of a run in the schedule, replicate-major (replicate 0 of every cell, then
+    /// replicate 1, ...): what shards are dealt by, so that adding replicates keeps every run in
+    /// its shard.
+    pub fn schedule_index(&self, cell_id: usize, replicate: u32) -> u64 {
+        u64::from(replicate) * self.cells.len() as u64 + cell_id as u64
+    }
+
+    /// The plan of the spec's `replicates` in every cell.
+    pub fn base_plan(&self) -> Plan {
+        Plan::uniform(self.cells.len(), self.spec.replicates)
+    }
+
+    /// The run ids of `plan` in schedule order.
+    pub fn planned_ids(&self, plan: &Plan) -> Vec<(u64, u64)> {
+        let mut ids: Vec<(u64, u64)> = self
+            .cells
+            .iter()
+            .flat_map(|c| {
+                (0..plan.replicates(c.id))
+                    .map(move |r| (self.schedule_index(c.id, r), self.run_id(c, r)))
+            })
+            .collect();
+        ids.sort_unstable();
+        ids
     }
 
     /// The seeds of replicate `replicate` of `cell`.

@@ -14,7 +14,7 @@ use crate::spec::canonical;
 
 use super::curve::BlockHistogram;
 use super::dir::SweepDir;
-use super::experiment::Experiment;
+use super::experiment::{Experiment, Plan};
 use super::ledger::LedgerEntry;
 use super::lock::host_name;
 use super::outputs::{curves_csv, curves_runs_csv, impulse_csv, runs_csv};
@@ -61,7 +61,7 @@ impl Collection {
             .map(|&m| vec![BlockHistogram::default(); experiment.curve_layout(m).blocks as usize])
             .collect();
         Collection {
-            records: vec![None; experiment.n_runs() as usize],
+            records: vec![None; experiment.id_space() as usize],
             histograms,
             curves: keep_curves.then(Vec::new),
             traces: vec![Vec::new(); experiment.cells().len()],
@@ -102,12 +102,20 @@ impl Collection {
         self.env_steps
     }
 
-    /// The first run id not collected, if any.
-    pub fn first_missing(&self) -> Option<u64> {
-        self.records
-            .iter()
-            .position(Option::is_none)
-            .map(|i| i as u64)
+    /// The first run of `plan` not collected, as (cell, replicate), if any.
+    pub fn first_missing(&self, experiment: &Experiment, plan: &Plan) -> Option<(usize, u32)> {
+        experiment.cells().iter().find_map(|c| {
+            (0..plan.replicates(c.id))
+                .find(|&r| self.records[experiment.run_id(c, r) as usize].is_none())
+                .map(|r| (c.id, r))
+        })
+    }
+
+    /// Whether a run beyond `plan` was collected (the directory holds more than the plan).
+    pub fn beyond(&self, plan: &Plan) -> Option<(usize, u32)> {
+        self.records().find_map(|r| {
+            (r.replicate >= plan.replicates(r.cell_id)).then_some((r.cell_id, r.replicate))
+        })
     }
 
     /// The collected records in run-id order.
@@ -121,15 +129,23 @@ impl Collection {
 pub fn finalize(
     dir: &SweepDir,
     experiment: &Experiment,
+    plan: &Plan,
     mut collection: Collection,
     manifest: &Value,
 ) -> Result<()> {
-    if let Some(missing) = collection.first_missing() {
+    if let Some((cell, replicate)) = collection.first_missing(experiment, plan) {
         return Err(Error::Failed(format!(
-            "{}: {} of {} runs are present (first missing: run {missing})",
+            "{}: {} of {} runs are present (first missing: replicate {replicate} of cell {cell})",
             dir.root().display(),
             collection.runs,
-            experiment.n_runs()
+            plan.total()
+        )));
+    }
+    if let Some((cell, replicate)) = collection.beyond(plan) {
+        return Err(Error::Input(format!(
+            "{}: the ledger holds replicate {replicate} of cell {cell}, beyond the {} replicates the spec plans for it; raise replicates (or use another --out)",
+            dir.root().display(),
+            plan.replicates(cell)
         )));
     }
     let write = |name: &str, bytes: &[u8]| -> Result<()> {
@@ -171,6 +187,7 @@ fn unix(t: SystemTime) -> f64 {
 /// The manifest of an invocation that computed runs (an unsharded sweep or a shard).
 pub fn manifest(
     experiment: &Experiment,
+    plan: &Plan,
     timing: &Timing,
     runs_completed: u64,
     env_steps_total: u64,
@@ -195,7 +212,8 @@ pub fn manifest(
         "cells": experiment.cells().len(),
         "replicates": spec.replicates,
         "episodes": spec.episodes,
-        "runs_total": experiment.n_runs(),
+        "replicates_per_cell": plan.per_cell(),
+        "runs_total": plan.total(),
         "runs_completed": runs_completed,
         "env_steps_total": env_steps_total,
         "shard": shard.map(|(k, n)| json!({"k": k, "n": n})),
@@ -271,6 +289,7 @@ pub fn merged_manifest(
     };
     let mut value = manifest(
         experiment,
+        &experiment.base_plan(),
         &timing,
         collection.runs,
         collection.env_steps,

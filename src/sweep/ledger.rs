@@ -82,35 +82,40 @@ impl<'a> Expectation<'a> {
                 entry.spec_hash, self.hash
             ));
         }
-        if r.run_id >= e.n_runs() {
+        if r.cell_id >= e.cells().len() {
             return Some(format!(
-                "run_id: {} is outside this sweep's runs 0..{}",
-                r.run_id,
-                e.n_runs()
+                "cell_id: {} is outside this sweep's cells 0..{}",
+                r.cell_id,
+                e.cells().len()
+            ));
+        }
+        if r.replicate >= e.width() {
+            return Some(format!(
+                "replicate: {} is beyond this spec's replicates 0..{}; the directory holds more replicates than the spec asks for (raise replicates, or use another --out)",
+                r.replicate,
+                e.width()
             ));
         }
         if let Some(s) = self.shard
-            && !s.owns(r.run_id)
+            && !s.owns(e.schedule_index(r.cell_id, r.replicate))
         {
             return Some(format!(
-                "run_id: run {} does not belong to shard {}/{}",
-                r.run_id, s.k, s.n
+                "replicate: replicate {} of cell {} does not belong to shard {}/{}",
+                r.replicate, r.cell_id, s.k, s.n
             ));
         }
-        let (cell, replicate) = e.locate(r.run_id);
+        let (cell, replicate) = (&e.cells()[r.cell_id], r.replicate);
         let seed = e.seeds(cell, replicate).replicate;
         let spec = e.spec();
         let checks = [
-            ("cell_id", r.cell_id as u64, cell.id as u64),
-            ("replicate", u64::from(r.replicate), u64::from(replicate)),
             ("seed", r.seed, seed),
             ("episodes", u64::from(r.episodes), u64::from(spec.episodes)),
         ];
         for (field, found, expected) in checks {
             if found != expected {
                 return Some(format!(
-                    "{field}: {found}, but run {} of this spec has {field} {expected}",
-                    r.run_id
+                    "{field}: {found}, but replicate {} of cell {} in this spec has {field} {expected}",
+                    r.replicate, r.cell_id
                 ));
             }
         }
@@ -164,7 +169,7 @@ pub fn scan(
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Scan::default()),
         Err(e) => return Err(Error::io(format!("reading {}", path.display()), e)),
     };
-    let mut seen = vec![0u64; expect.experiment.n_runs().div_ceil(64) as usize];
+    let mut seen = vec![0u64; expect.experiment.id_space().div_ceil(64) as usize];
     let mut reader = BufReader::new(file);
     let mut scan = Scan::default();
     let mut line = String::new();
@@ -186,7 +191,7 @@ pub fn scan(
         if line.trim().is_empty() {
             continue;
         }
-        let entry: LedgerEntry = serde_json::from_str(&line).map_err(|e| {
+        let mut entry: LedgerEntry = serde_json::from_str(&line).map_err(|e| {
             at(
                 number,
                 e.column().max(1),
@@ -196,13 +201,20 @@ pub fn scan(
         if let Some(problem) = expect.check(&entry) {
             return Err(at(number, 1, problem));
         }
-        let id = entry.record.run_id;
+        // A run is (cell, replicate); its id is where it sits in this spec's layout, which
+        // moves when the replicates do.
+        let e = expect.experiment;
+        let id = e.run_id(&e.cells()[entry.record.cell_id], entry.record.replicate);
+        entry.record.run_id = id;
         let (word, bit) = ((id / 64) as usize, 1u64 << (id % 64));
         if seen[word] & bit != 0 {
             return Err(at(
                 number,
                 1,
-                format!("run_id: run {id} is recorded twice in this ledger"),
+                format!(
+                    "replicate: replicate {} of cell {} is recorded twice in this ledger",
+                    entry.record.replicate, entry.record.cell_id
+                ),
             ));
         }
         seen[word] |= bit;
@@ -214,7 +226,7 @@ pub fn scan(
 
 /// The run ids a ledger holds, as a bit set over the experiment's runs, and the scan.
 pub fn finished_runs(path: &Path, expect: &Expectation<'_>) -> Result<(Vec<bool>, Scan)> {
-    let mut done = vec![false; expect.experiment.n_runs() as usize];
+    let mut done = vec![false; expect.experiment.id_space() as usize];
     let scan = scan(path, expect, |e| {
         done[e.record.run_id as usize] = true;
         Ok(())

@@ -68,12 +68,16 @@ impl<'d> ShardFiles<'d> {
         Ok(())
     }
 
-    /// The shard's manifest, when the shard is complete (for this spec).
-    pub fn completed(&self, spec_hash: &str) -> Option<Value> {
+    /// The shard's manifest, when the shard is complete for this experiment and its number of
+    /// replicates.
+    pub fn completed(&self, experiment: &Experiment) -> Option<Value> {
         let text = std::fs::read_to_string(self.manifest_path()).ok()?;
         let value: Value = serde_json::from_str(&text).ok()?;
-        (value["spec_hash"].as_str() == Some(spec_hash) && self.csv_path().exists())
-            .then_some(value)
+        let spec = experiment.spec();
+        (value["spec_hash"].as_str() == Some(canonical::hash(spec).as_str())
+            && value["replicates"].as_u64() == Some(u64::from(spec.replicates))
+            && self.csv_path().exists())
+        .then_some(value)
     }
 
     /// Writes the completed shard's CSV and manifest (the manifest last: it marks completion).
@@ -90,6 +94,7 @@ impl<'d> ShardFiles<'d> {
         )?;
         let m = manifest(
             experiment,
+            &experiment.base_plan(),
             timing,
             collection.runs(),
             collection.env_steps(),
@@ -173,7 +178,6 @@ fn split_of(dir: &SweepDir, n: Option<u64>) -> Result<u64> {
 /// Where every shard of `dir` stands (`n`: the number of shards, when no shard has a file yet).
 pub fn status(dir: &SweepDir, experiment: &Experiment, n: Option<u64>) -> Result<SweepStatus> {
     let n = split_of(dir, n)?;
-    let hash = canonical::hash(experiment.spec());
     let total = experiment.n_runs();
     let mut shards = Vec::new();
     for k in 0..n {
@@ -188,7 +192,7 @@ pub fn status(dir: &SweepDir, experiment: &Experiment, n: Option<u64>) -> Result
             shard,
             done,
             total: shard.size(total),
-            complete: files.completed(&hash).is_some(),
+            complete: files.completed(experiment).is_some(),
             running: Lock::is_held(&files.lock_path()),
             last_write,
         });
@@ -237,7 +241,6 @@ pub fn merge(
     if !status.complete() {
         return Ok(Err(Unfinished(status)));
     }
-    let hash = canonical::hash(experiment.spec());
     let mut collection = Collection::new(experiment, false);
     let mut manifests = Vec::new();
     for s in &status.shards {
@@ -247,10 +250,16 @@ pub fn merge(
             collection.add(e);
             Ok(())
         })?;
-        manifests.push(files.completed(&hash).expect("checked complete"));
+        manifests.push(files.completed(experiment).expect("checked complete"));
     }
     let manifest = merged_manifest(experiment, &collection, &manifests);
-    finalize(dir, experiment, collection, &manifest)?;
+    finalize(
+        dir,
+        experiment,
+        &experiment.base_plan(),
+        collection,
+        &manifest,
+    )?;
     Ok(Ok(Merged {
         shards: status.n,
         runs: experiment.n_runs(),

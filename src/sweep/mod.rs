@@ -25,5 +25,5 @@ pub mod shard;
 pub use cell::{Cell, expand};
 pub use dir::SweepDir;
 pub use execute::{Executed, Progress, StopFlags, execute};
-pub use experiment::{Episode, Experiment, FinishedRun, Replay, World};
+pub use experiment::{Episode, Experiment, FinishedRun, Plan, Replay, World};
 pub use record::{CartPoleRecord, CurveMetric, RunRecord};

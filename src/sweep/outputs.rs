@@ -73,7 +73,10 @@ pub fn run_row(experiment: &Experiment, r: &RunRecord) -> Vec<String> {
         r.cell_id.to_string(),
         task.to_string(),
     ];
-    row.extend(cell_fields(experiment.spec(), &experiment.cells()[r.cell_id]));
+    row.extend(cell_fields(
+        experiment.spec(),
+        &experiment.cells()[r.cell_id],
+    ));
     row.extend([
         r.replicate.to_string(),
         r.seed.to_string(),
