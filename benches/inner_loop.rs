@@ -65,6 +65,7 @@ fn gridworld(c: &mut Criterion) {
             bootstrap: Bootstrap::AdviceConsistent,
             advice_episodes: None,
             streams: Streams::PerRun,
+            evaluation_shortcuts: true,
         };
         let key = stable_key(name);
         group.bench_function(name, |b| {

@@ -47,6 +47,7 @@
 //!     bootstrap: Bootstrap::AdviceConsistent,
 //!     advice_episodes: None,
 //!     streams: Default::default(),
+//!     evaluation_shortcuts: true,
 //! };
 //! let outcome = training.run(&RunSeeds::derive(1, 0, stable_key("example")), |_| {});
 //! assert!(outcome.e_find.is_some());

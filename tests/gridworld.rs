@@ -19,6 +19,7 @@ fn training<'a>(world: &'a GridWorld, advice: &'a [u8], f: f64) -> GridTraining<
         bootstrap: Bootstrap::AdviceConsistent,
         advice_episodes: None,
         streams: Streams::PerRun,
+        evaluation_shortcuts: true,
     }
 }
 
@@ -133,4 +134,48 @@ fn same_seed_gives_bit_identical_runs() {
     // A different replicate gives a different run.
     let oc = t.run(&RunSeeds::derive(99, 4, stable_key("det")), |_| {});
     assert_ne!(oa, oc);
+}
+
+#[test]
+fn evaluation_shortcuts_change_nothing_but_the_time() {
+    // Cycle detection and path reuse are exact: the same metrics and the same evaluation after
+    // every episode, for the baseline, full and partial advice, advice withdrawn, and a plain
+    // max bootstrap (whose agents circle).
+    let map = GridMap::paper();
+    let advice = WaypointSet::paper().advice_table(&map).unwrap();
+    let world = GridWorld::new(map);
+    let cases = [
+        training(&world, &[], 0.0),
+        training(&world, &advice, 1.0),
+        training(&world, &advice, 0.5),
+        GridTraining {
+            advice_episodes: Some(20),
+            ..training(&world, &advice, 1.0)
+        },
+        GridTraining {
+            bootstrap: Bootstrap::PlainMax,
+            ..training(&world, &advice, 0.75)
+        },
+        GridTraining {
+            agent: AgentParams {
+                epsilon: 0.3,
+                ..AgentParams::GRIDWORLD
+            },
+            ..training(&world, &advice, 1.0)
+        },
+    ];
+    for (i, fast) in cases.iter().enumerate() {
+        let slow = GridTraining {
+            evaluation_shortcuts: false,
+            ..fast.clone()
+        };
+        for r in 0..300 {
+            let seeds = RunSeeds::derive(17, r, stable_key(&format!("shortcuts{i}")));
+            let (mut a, mut b) = (Vec::new(), Vec::new());
+            let oa = fast.run(&seeds, |e| a.push(*e));
+            let ob = slow.run(&seeds, |e| b.push(*e));
+            assert_eq!(oa, ob, "case {i}, replicate {r}");
+            assert!(a == b, "case {i}, replicate {r}: evaluations differ");
+        }
+    }
 }

@@ -6,7 +6,7 @@
 //! Resamples are multiplicities over a sample's distinct values ([`crate::stats::resample`]),
 //! so their cost does not grow with the number of runs.
 
-use rand_distr::{Distribution, Hypergeometric};
+use rand::RngExt;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -20,7 +20,8 @@ pub use crate::stats::compare::Pairing;
 use crate::stats::compare::{at_boundary, holm, probability_of_improvement, welch_t_test};
 use crate::stats::power::{PowerSearch, SeedsForPower, log_rank_seeds};
 use crate::stats::resample::{
-    Categories, Ranks, Resampler, log_rank_counts, probability_below, probability_below_jackknife,
+    Categories, JointResampler, Ranks, log_rank_counts, probability_below,
+    probability_below_jackknife,
 };
 use crate::stats::{TimeToEvent, clopper_pearson, log_rank, modified_wilson, t_interval, wilson};
 use crate::sweep::{Cell, Experiment, RunRecord};
@@ -131,7 +132,7 @@ pub const AA_MIN_EVENTS: u64 = 10;
 /// trials, so a binomial test on them cries wolf; this threshold is calibrated instead on correct
 /// reports by the coverage harness (`cargo bench --bench coverage`; docs/coverage.md), where
 /// fewer than 5% of correct reports exceed it in every regime measured.
-pub const AA_THRESHOLD: f64 = 0.08;
+pub const AA_THRESHOLD: f64 = 0.10;
 
 /// Everything computed.
 #[derive(Debug, Clone)]
@@ -163,14 +164,214 @@ pub fn bootstrap_config(spec: &crate::spec::Spec) -> BootstrapConfig {
     }
 }
 
-/// Summarises `obs` (one cell, one metric).
+/// How many resamples a chunk of the bootstrap holds: chunks are drawn in parallel, each from
+/// its own stream, and joined in order, so the replicates do not depend on the threads.
+pub const CHUNK: u32 = 1_000;
+
+/// The bootstrap replicates of one metric for a family of cells — a baseline and the cells
+/// compared with it — each cell's resamples drawn once and shared by its summary and every
+/// comparison it takes part in.
+#[derive(Debug, Clone, Default)]
+pub struct FamilyReplicates {
+    /// Per cell: RMST of each resample.
+    pub rmst: Vec<Vec<f64>>,
+    /// Per cell: ERT of each resample (∞ without an event).
+    pub ert: Vec<Vec<f64>>,
+    /// Per cell: the KM median of each resample (∞ where not reached).
+    pub median: Vec<Vec<f64>>,
+    /// Per pair: P(first sooner than second) of each pair of resamples.
+    pub prob: Vec<Vec<f64>>,
+}
+
+impl FamilyReplicates {
+    fn empty(cells: usize, pairs: usize) -> Self {
+        FamilyReplicates {
+            rmst: vec![Vec::new(); cells],
+            ert: vec![Vec::new(); cells],
+            median: vec![Vec::new(); cells],
+            prob: vec![Vec::new(); pairs],
+        }
+    }
+
+    fn extend(&mut self, part: FamilyReplicates) {
+        let join = |all: &mut Vec<Vec<f64>>, part: Vec<Vec<f64>>| {
+            for (a, p) in all.iter_mut().zip(part) {
+                a.extend(p);
+            }
+        };
+        join(&mut self.rmst, part.rmst);
+        join(&mut self.ert, part.ert);
+        join(&mut self.median, part.median);
+        join(&mut self.prob, part.prob);
+    }
+}
+
+/// One cell's runs under every metric of a report, ready to resample.
+#[derive(Debug, Clone)]
+pub struct CellSample<'a> {
+    /// The cell's stream key (`cell=3`): its resamples derive from it alone.
+    pub key: String,
+    /// Per metric: the observations, in replicate order.
+    pub observations: Vec<&'a [TimeToEvent]>,
+    /// Per metric: their distinct values.
+    pub categories: Vec<Categories>,
+    resampler: JointResampler,
+}
+
+impl<'a> CellSample<'a> {
+    /// The sample of a cell whose runs, in replicate order, give `observations[m]` under
+    /// metric m.
+    pub fn new(key: String, observations: Vec<&'a [TimeToEvent]>) -> Self {
+        let categories: Vec<Categories> = observations.iter().map(|o| Categories::new(o)).collect();
+        let category_of = observations
+            .iter()
+            .zip(&categories)
+            .map(|(obs, cats)| obs.iter().map(|o| cats.index_of(o) as u32).collect())
+            .collect();
+        let resampler = JointResampler::new(&categories.iter().collect::<Vec<_>>(), category_of);
+        CellSample {
+            key,
+            observations,
+            categories,
+            resampler,
+        }
+    }
+
+    /// Runs in the cell.
+    pub fn n(&self) -> u64 {
+        self.categories.first().map_or(0, Categories::n)
+    }
+}
+
+/// Draws a family's replicates for every metric: `metrics` are (name, horizon), `pairs` index
+/// into `cells` (supervised, baseline). Parallel over chunks of [`CHUNK`] resamples, each from
+/// its own streams, joined in order.
+pub fn family_replicates(
+    cells: &[CellSample<'_>],
+    pairs: &[(usize, usize)],
+    metrics: &[(&str, f64)],
+    cfg: &BootstrapConfig,
+) -> Vec<FamilyReplicates> {
+    let ranks: Vec<Vec<Ranks>> = (0..metrics.len())
+        .map(|m| {
+            pairs
+                .iter()
+                .map(|&(a, b)| Ranks::new(&cells[a].categories[m], &cells[b].categories[m]))
+                .collect()
+        })
+        .collect();
+    let wants_median: Vec<bool> = (0..cells.len())
+        .map(|k| pairs.iter().any(|&(a, b)| a == k || b == k))
+        .collect();
+    let chunks = cfg.resamples.div_ceil(CHUNK);
+    let parts: Vec<Vec<FamilyReplicates>> = (0..chunks)
+        .into_par_iter()
+        .map(|chunk| {
+            let size = CHUNK.min(cfg.resamples - chunk * CHUNK) as usize;
+            let mut rngs: Vec<Vec<_>> = cells
+                .iter()
+                .map(|c| {
+                    if c.resampler.joint() {
+                        vec![cfg.rng(&format!("{};resamples;chunk={chunk}", c.key))]
+                    } else {
+                        metrics
+                            .iter()
+                            .map(|(name, _)| {
+                                cfg.rng(&format!("{};metric={name};resamples;chunk={chunk}", c.key))
+                            })
+                            .collect()
+                    }
+                })
+                .collect();
+            let mut counts: Vec<Vec<u64>> = cells
+                .iter()
+                .map(|c| vec![0; *c.resampler.offsets().last().unwrap_or(&0)])
+                .collect();
+            let mut rank_counts: Vec<Vec<(Vec<u64>, Vec<u64>)>> = ranks
+                .iter()
+                .map(|rs| {
+                    rs.iter()
+                        .map(|r| (vec![0; r.len], vec![0; r.len]))
+                        .collect()
+                })
+                .collect();
+            let mut out: Vec<FamilyReplicates> = (0..metrics.len())
+                .map(|_| FamilyReplicates::empty(cells.len(), pairs.len()))
+                .collect();
+            for _ in 0..size {
+                for (k, cell) in cells.iter().enumerate() {
+                    cell.resampler.draw(&mut rngs[k], &mut counts[k]);
+                }
+                for (m, &(_, tau)) in metrics.iter().enumerate() {
+                    let o = &mut out[m];
+                    for (k, cell) in cells.iter().enumerate() {
+                        let off = cell.resampler.offsets();
+                        let (cats, c) = (&cell.categories[m], &counts[k][off[m]..off[m + 1]]);
+                        let (r, events, median) =
+                            cats.restricted_mean_events_median(c, tau, wants_median[k]);
+                        o.rmst[k].push(r);
+                        o.ert[k].push(if events > 0 {
+                            r * cats.n() as f64 / events as f64
+                        } else {
+                            f64::INFINITY
+                        });
+                        if wants_median[k] {
+                            o.median[k].push(median);
+                        }
+                    }
+                    for (p, (&(a, b), r)) in pairs.iter().zip(&ranks[m]).enumerate() {
+                        let (ra, rb) = &mut rank_counts[m][p];
+                        let (oa, ob) = (cells[a].resampler.offsets(), cells[b].resampler.offsets());
+                        Ranks::fold(&r.a, &counts[a][oa[m]..oa[m + 1]], ra);
+                        Ranks::fold(&r.b, &counts[b][ob[m]..ob[m + 1]], rb);
+                        o.prob[p].push(probability_below(ra, rb));
+                    }
+                }
+            }
+            out
+        })
+        .collect();
+    let mut all: Vec<FamilyReplicates> = (0..metrics.len())
+        .map(|_| FamilyReplicates::empty(cells.len(), pairs.len()))
+        .collect();
+    for part in parts {
+        for (a, p) in all.iter_mut().zip(part) {
+            a.extend(p);
+        }
+    }
+    all
+}
+
+/// Summarises `obs` (one cell, one metric), resampling from the stream of `key`.
 pub fn summarise(
     obs: &[TimeToEvent],
     horizon: f64,
     cfg: &BootstrapConfig,
     key: &str,
 ) -> MetricSummary {
-    let cats = Categories::new(obs);
+    let cell = CellSample::new(key.to_string(), vec![obs]);
+    let (rmst, ert) = if cell.n() >= 2 {
+        let mut reps = family_replicates(std::slice::from_ref(&cell), &[], &[("", horizon)], cfg);
+        let mut r = reps.pop().expect("one metric");
+        (
+            r.rmst.pop().unwrap_or_default(),
+            r.ert.pop().unwrap_or_default(),
+        )
+    } else {
+        (Vec::new(), Vec::new())
+    };
+    summary_of(obs, &cell.categories[0], horizon, cfg, rmst, ert)
+}
+
+/// The summary of one cell from its sample and its bootstrap replicates of RMST and ERT.
+pub fn summary_of(
+    obs: &[TimeToEvent],
+    cats: &Categories,
+    horizon: f64,
+    cfg: &BootstrapConfig,
+    mut rmst_reps: Vec<f64>,
+    mut ert_reps: Vec<f64>,
+) -> MetricSummary {
     let n = cats.n();
     let events = cats.events(cats.counts());
     let fraction_ci = modified_wilson(events, n, cfg.confidence);
@@ -200,17 +401,6 @@ pub fn summarise(
         .sum();
     let level = expanded_confidence(cfg.confidence, n);
     if n >= 2 {
-        let resampler = Resampler::new(cats.counts());
-        let mut rng = cfg.rng(&format!("{key};summary"));
-        let mut counts = vec![0; cats.len()];
-        let mut rmst_reps = Vec::with_capacity(cfg.resamples as usize);
-        let mut ert_reps = Vec::with_capacity(cfg.resamples as usize);
-        for _ in 0..cfg.resamples {
-            resampler.draw(&mut rng, &mut counts);
-            let r = cats.restricted_mean(&counts, tau);
-            rmst_reps.push(r);
-            ert_reps.push(ert_of(r, n, cats.events(&counts)));
-        }
         let jack = cats.jackknife(|c| cats.restricted_mean(c, tau));
         let (lo, hi) = bca_interval(rmst_hat, &mut rmst_reps, acceleration(&[&jack]), level);
         rmst = Interval::new(rmst_hat, lo, hi);
@@ -306,12 +496,53 @@ pub fn compare(
     cfg: &BootstrapConfig,
     power: Option<&PowerSearch>,
 ) -> Comparison {
+    let cells = [
+        CellSample::new(cell_key(ids.0), vec![sup]),
+        CellSample::new(cell_key(ids.1), vec![base]),
+    ];
+    let reps = if cells[0].n() >= 2 && cells[1].n() >= 2 {
+        family_replicates(&cells, &[(0, 1)], &[(metric.name(), horizon)], cfg)
+            .pop()
+            .expect("one metric")
+    } else {
+        FamilyReplicates::default()
+    };
+    let (cs, cb) = (&cells[0].categories[0], &cells[1].categories[0]);
+    comparison_of(
+        ids,
+        (sup, cs),
+        (base, cb),
+        (metric, horizon),
+        cfg,
+        power,
+        &reps,
+        (0, 1, 0),
+    )
+}
+
+/// The stream key of a cell: its summaries and its comparisons resample from it.
+pub fn cell_key(cell: usize) -> String {
+    format!("cell={cell}")
+}
+
+/// A comparison from the two samples and the family's replicates: `which` = (index of the
+/// supervised cell, of the baseline, of the pair) in `reps`.
+#[allow(clippy::too_many_arguments)]
+pub fn comparison_of(
+    ids: (usize, usize),
+    (sup, cs): (&[TimeToEvent], &Categories),
+    (base, cb): (&[TimeToEvent], &Categories),
+    (metric, horizon): (Metric, f64),
+    cfg: &BootstrapConfig,
+    power: Option<&PowerSearch>,
+    reps: &FamilyReplicates,
+    (which_s, which_b, which_pair): (usize, usize, usize),
+) -> Comparison {
     let key = format!("cell={};baseline={};metric={}", ids.0, ids.1, metric.name());
     let tau = horizon;
-    let (cs, cb) = (Categories::new(sup), Categories::new(base));
     let (n_s, n_b) = (cs.n(), cb.n());
     let median_of = |c: &Categories, counts: &[u64]| c.median(counts).unwrap_or(f64::INFINITY);
-    let delta_median_hat = median_of(&cs, cs.counts()) - median_of(&cb, cb.counts());
+    let delta_median_hat = median_of(cs, cs.counts()) - median_of(cb, cb.counts());
     let (rmst_s, rmst_b) = (
         cs.restricted_mean(cs.counts(), tau),
         cb.restricted_mean(cb.counts(), tau),
@@ -345,8 +576,8 @@ pub fn compare(
         p_holm: f64::NAN,
         seeds_for_80pct_power: power.map(|search| {
             log_rank_seeds(
-                &cs,
-                &cb,
+                cs,
+                cb,
                 search,
                 mix(cfg.seed, stable_key(&format!("{key};power"))),
             )
@@ -361,26 +592,20 @@ pub fn compare(
         return out;
     }
 
-    let ranks = Ranks::new(&cs, &cb);
-    let (rs, rb) = (Resampler::new(cs.counts()), Resampler::new(cb.counts()));
-    let mut rng = cfg.rng(&format!("{key};unpaired"));
-    let (mut counts_s, mut counts_b) = (vec![0; cs.len()], vec![0; cb.len()]);
-    let (mut rank_s, mut rank_b) = (vec![0u64; ranks.len], vec![0u64; ranks.len]);
-    let mut medians = Vec::with_capacity(cfg.resamples as usize);
-    let mut rmsts = Vec::with_capacity(cfg.resamples as usize);
-    let mut probs = Vec::with_capacity(cfg.resamples as usize);
-    for _ in 0..cfg.resamples {
-        rs.draw(&mut rng, &mut counts_s);
-        rb.draw(&mut rng, &mut counts_b);
-        let dm = median_of(&cs, &counts_s) - median_of(&cb, &counts_b);
-        if !dm.is_nan() {
-            medians.push(dm);
-        }
-        rmsts.push(cs.restricted_mean(&counts_s, tau) - cb.restricted_mean(&counts_b, tau));
-        Ranks::fold(&ranks.a, &counts_s, &mut rank_s);
-        Ranks::fold(&ranks.b, &counts_b, &mut rank_b);
-        probs.push(probability_below(&rank_s, &rank_b));
-    }
+    let ranks = Ranks::new(cs, cb);
+    let (rank_s, rank_b) = (&mut vec![0u64; ranks.len], &mut vec![0u64; ranks.len]);
+    let mut medians: Vec<f64> = reps.median[which_s]
+        .iter()
+        .zip(&reps.median[which_b])
+        .map(|(a, b)| a - b)
+        .filter(|d| !d.is_nan())
+        .collect();
+    let mut rmsts: Vec<f64> = reps.rmst[which_s]
+        .iter()
+        .zip(&reps.rmst[which_b])
+        .map(|(a, b)| a - b)
+        .collect();
+    let mut probs = reps.prob[which_pair].clone();
 
     out.delta_median = if delta_median_hat.is_finite()
         && medians.len() as f64 >= 0.99 * f64::from(cfg.resamples)
@@ -408,7 +633,7 @@ pub fn compare(
             .map(|k| c.counts()[k])
             .sum()
     };
-    let (events_s, events_b) = (before(&cs), before(&cb));
+    let (events_s, events_b) = (before(cs), before(cb));
     if events_s + events_b == 0 {
         out.delta_rmst = out.delta_rmst.with(Caveat::NoEvents);
     } else if events_s.min(events_b) < FEW_EVENTS {
@@ -416,10 +641,10 @@ pub fn compare(
     }
     out.delta_rmst = out.delta_rmst.flag_zero_width();
 
-    Ranks::fold(&ranks.a, cs.counts(), &mut rank_s);
-    Ranks::fold(&ranks.b, cb.counts(), &mut rank_b);
-    let (ja, jb) = probability_below_jackknife(&rank_s, &rank_b);
-    let p_ranked = probability_below(&rank_s, &rank_b);
+    Ranks::fold(&ranks.a, cs.counts(), rank_s);
+    Ranks::fold(&ranks.b, cb.counts(), rank_b);
+    let (ja, jb) = probability_below_jackknife(rank_s, rank_b);
+    let p_ranked = probability_below(rank_s, rank_b);
     // P(sooner) is bounded and not a mean: BCa at the nominal level already holds it (the
     // coverage harness: 95–97% at n = 30), so it is not expanded.
     let (lo, hi) = bca_interval(
@@ -437,8 +662,7 @@ pub fn compare(
 }
 
 /// The A/A check: split the cell's runs in random halves `splits` times and count log-rank
-/// p < 0.05. A split is a multivariate hypergeometric draw over the sample's distinct values,
-/// so it costs O(distinct values); the splits run in parallel, each with its own generator.
+/// p < 0.05. The splits run in parallel, each with its own generator.
 pub fn aa_check(
     obs: &[TimeToEvent],
     splits: u32,
@@ -449,28 +673,27 @@ pub fn aa_check(
     let n = cats.n();
     let half = n / 2;
     let seed = mix(cfg.seed, stable_key(&format!("{key};aa")));
+    // A split is the first half of a partial Fisher–Yates shuffle of the runs, O(n) per split
+    // (a hypergeometric draw per distinct value costs far more at every size measured).
+    let runs: Vec<u32> = cats
+        .counts()
+        .iter()
+        .enumerate()
+        .flat_map(|(k, &c)| std::iter::repeat_n(k as u32, c as usize))
+        .collect();
     let hits: u32 = (0..splits)
         .into_par_iter()
         .map(|i| {
             let mut rng =
                 <crate::seed::SrlRng as rand::SeedableRng>::seed_from_u64(mix(seed, u64::from(i)));
-            let (mut a, mut b) = (vec![0; cats.len()], vec![0; cats.len()]);
-            let (mut left, mut want) = (n, half);
-            for (k, &c) in cats.counts().iter().enumerate() {
-                let x = if want == 0 {
-                    0
-                } else if c >= left {
-                    want
-                } else {
-                    Hypergeometric::new(left, c, want)
-                        .expect("a valid hypergeometric")
-                        .sample(&mut rng)
-                };
-                a[k] = x;
-                b[k] = c - x;
-                left -= c;
-                want -= x;
+            let mut a = vec![0; cats.len()];
+            let mut order = runs.clone();
+            for j in 0..half as usize {
+                let pick = rng.random_range(j..order.len());
+                order.swap(j, pick);
+                a[order[j] as usize] += 1;
             }
+            let b: Vec<u64> = cats.counts().iter().zip(&a).map(|(c, x)| c - x).collect();
             u32::from(log_rank_counts(&cats, &a, &cats, &b).p_value < 0.05)
         })
         .sum();
@@ -509,14 +732,31 @@ pub fn cell_observations(
         .collect()
 }
 
-/// Runs every analysis of a sweep; `None` when `stop` was set before it finished.
-pub fn analyse(
+/// The time-to-event part of a report: every cell's summary of every metric and every
+/// comparison, each cell resampled once for all of them.
+#[derive(Debug, Clone)]
+pub struct TimeToEventAnalysis {
+    /// Metrics, in report order.
+    pub metrics: Vec<Metric>,
+    /// Their horizons.
+    pub horizons: Vec<f64>,
+    /// `observations[cell][metric]`, in replicate order.
+    pub observations: Vec<Vec<Vec<TimeToEvent>>>,
+    /// `summaries[cell][metric]`.
+    pub summaries: Vec<Vec<MetricSummary>>,
+    /// Comparisons, by supervised cell then metric.
+    pub comparisons: Vec<Comparison>,
+}
+
+/// Summarises and compares every cell on every time-to-event metric (power simulated when
+/// `power` is given); `None` when `stop` was set before it finished.
+pub fn time_to_event(
     experiment: &Experiment,
     runs: &[RunRecord],
     cfg: &BootstrapConfig,
-    aa_splits: u32,
+    power: Option<&PowerSearch>,
     stop: &AtomicBool,
-) -> Option<Analysis> {
+) -> Option<TimeToEventAnalysis> {
     let stopped = || stop.load(Ordering::Relaxed);
     let task = experiment.spec().task;
     let cells = experiment.cells();
@@ -532,51 +772,136 @@ pub fn analyse(
                 .collect()
         })
         .collect();
-    let jobs: Vec<(usize, usize)> = (0..cells.len())
-        .flat_map(|c| (0..metrics.len()).map(move |m| (c, m)))
-        .collect();
-    let flat: Option<Vec<MetricSummary>> = jobs
-        .par_iter()
-        .map(|&(c, m)| {
-            (!stopped()).then(|| {
-                summarise(
-                    &observations[c][m],
-                    horizons[m],
-                    cfg,
-                    &format!("cell={c};metric={}", metrics[m].name()),
-                )
-            })
-        })
-        .collect();
-    let flat = flat?;
-    let mut summaries: Vec<Vec<MetricSummary>> = vec![Vec::new(); cells.len()];
-    for ((c, _), s) in jobs.iter().zip(flat) {
-        summaries[*c].push(s);
+    // Families: each baseline with the supervised cells compared with it, every other cell on
+    // its own; a cell's resamples are drawn once and serve its summary and its comparisons.
+    let mut families: Vec<Vec<usize>> = Vec::new();
+    let mut family_of: Vec<Option<usize>> = vec![None; cells.len()];
+    for cell in cells {
+        let baseline = (!cell.is_baseline())
+            .then(|| baseline_of(cells, cell))
+            .flatten();
+        match baseline {
+            Some(b) => {
+                let f = *family_of[b].get_or_insert_with(|| {
+                    families.push(vec![b]);
+                    families.len() - 1
+                });
+                if family_of[cell.id].is_none() {
+                    families[f].push(cell.id);
+                    family_of[cell.id] = Some(f);
+                }
+            }
+            None if family_of[cell.id].is_none() => {
+                families.push(vec![cell.id]);
+                family_of[cell.id] = Some(families.len() - 1);
+            }
+            None => {}
+        }
     }
-
-    let pairs: Vec<(usize, usize, usize)> = cells
+    type FamilyResult = (Vec<(usize, usize, MetricSummary)>, Vec<(usize, Comparison)>);
+    let named: Vec<(&str, f64)> = metrics
         .iter()
-        .filter(|c| !c.is_baseline())
-        .filter_map(|c| baseline_of(cells, c).map(|b| (c.id, b)))
-        .flat_map(|(c, b)| (0..metrics.len()).map(move |m| (c, b, m)))
-        .filter(|&(c, b, m)| !observations[c][m].is_empty() && !observations[b][m].is_empty())
+        .map(|m| m.name())
+        .zip(horizons.iter().copied())
         .collect();
-    let comparisons: Option<Vec<Comparison>> = pairs
+    let results: Option<Vec<FamilyResult>> = families
         .par_iter()
-        .map(|&(c, b, m)| {
+        .map(|members| {
             (!stopped()).then(|| {
-                compare(
-                    (c, b),
-                    &observations[c][m],
-                    &observations[b][m],
-                    (metrics[m], horizons[m]),
-                    cfg,
-                    Some(&PowerSearch::default()),
-                )
+                let cells_of: Vec<CellSample<'_>> = members
+                    .iter()
+                    .map(|&c| {
+                        CellSample::new(
+                            cell_key(c),
+                            observations[c].iter().map(Vec::as_slice).collect(),
+                        )
+                    })
+                    .collect();
+                // Member 0 is the baseline of the others (when it is one).
+                let pairs: Vec<(usize, usize)> = (1..members.len()).map(|k| (k, 0)).collect();
+                let reps = family_replicates(&cells_of, &pairs, &named, cfg);
+                let mut summaries = Vec::new();
+                let mut comparisons = Vec::new();
+                for (m, (&metric, &tau)) in metrics.iter().zip(&horizons).enumerate() {
+                    for (k, &c) in members.iter().enumerate() {
+                        let (rmst, ert) = if cells_of[k].n() >= 2 {
+                            (reps[m].rmst[k].clone(), reps[m].ert[k].clone())
+                        } else {
+                            (Vec::new(), Vec::new())
+                        };
+                        let cats = &cells_of[k].categories[m];
+                        summaries.push((
+                            c,
+                            m,
+                            summary_of(&observations[c][m], cats, tau, cfg, rmst, ert),
+                        ));
+                    }
+                    for (p, &(k, b)) in pairs.iter().enumerate() {
+                        let (c, base) = (members[k], members[b]);
+                        let comparison = comparison_of(
+                            (c, base),
+                            (&observations[c][m], &cells_of[k].categories[m]),
+                            (&observations[base][m], &cells_of[b].categories[m]),
+                            (metric, tau),
+                            cfg,
+                            power,
+                            &reps[m],
+                            (k, b, p),
+                        );
+                        comparisons.push((c * metrics.len() + m, comparison));
+                    }
+                }
+                (summaries, comparisons)
             })
         })
         .collect();
-    let mut comparisons = comparisons?;
+    let mut summaries: Vec<Vec<Option<MetricSummary>>> =
+        vec![vec![None; metrics.len()]; cells.len()];
+    let mut comparisons: Vec<(usize, Comparison)> = Vec::new();
+    for (sums, comps) in results? {
+        for (c, m, summary) in sums {
+            summaries[c][m] = Some(summary);
+        }
+        comparisons.extend(comps);
+    }
+    let summaries: Vec<Vec<MetricSummary>> = summaries
+        .into_iter()
+        .map(|row| {
+            row.into_iter()
+                .map(|s| s.expect("every cell summarised"))
+                .collect()
+        })
+        .collect();
+    comparisons.sort_by_key(|(order, _)| *order);
+    let comparisons: Vec<Comparison> = comparisons.into_iter().map(|(_, c)| c).collect();
+    Some(TimeToEventAnalysis {
+        metrics,
+        horizons,
+        observations,
+        summaries,
+        comparisons,
+    })
+}
+
+/// Runs every analysis of a sweep; `None` when `stop` was set before it finished.
+pub fn analyse(
+    experiment: &Experiment,
+    runs: &[RunRecord],
+    cfg: &BootstrapConfig,
+    aa_splits: u32,
+    stop: &AtomicBool,
+) -> Option<Analysis> {
+    let stopped = || stop.load(Ordering::Relaxed);
+    let task = experiment.spec().task;
+    let cells = experiment.cells();
+    let TimeToEventAnalysis {
+        metrics,
+        horizons,
+        observations,
+        summaries,
+        comparisons,
+    } = time_to_event(experiment, runs, cfg, Some(&PowerSearch::default()), stop)?;
+    let mut comparisons = comparisons;
 
     let measures = Measure::for_task(task);
     let values: Vec<Vec<Vec<Option<f64>>>> = cells

@@ -216,6 +216,21 @@ fn read_csv<T: serde::de::DeserializeOwned>(
     path: &Path,
     columns: &[&str],
 ) -> Result<Vec<(u64, T)>> {
+    let mut rows = Vec::new();
+    each_csv_row(path, columns, |line, row| {
+        rows.push((line, row));
+        Ok(())
+    })?;
+    Ok(rows)
+}
+
+/// Reads a CSV file row by row, handing each row with its line number to `visit`: nothing is
+/// held but the row in hand.
+fn each_csv_row<T: serde::de::DeserializeOwned>(
+    path: &Path,
+    columns: &[&str],
+    mut visit: impl FnMut(u64, T) -> Result<()>,
+) -> Result<()> {
     let shown = path.display();
     let mut reader = csv::Reader::from_path(path)
         .map_err(|e| Error::Input(format!("{shown}: cannot read: {e}")))?;
@@ -228,7 +243,6 @@ fn read_csv<T: serde::de::DeserializeOwned>(
             "{shown}:1: missing column `{missing}`"
         )));
     }
-    let mut rows = Vec::new();
     for record in reader.records() {
         let record = record.map_err(|e| {
             let line = e.position().map_or(1, |p| p.line());
@@ -248,9 +262,9 @@ fn read_csv<T: serde::de::DeserializeOwned>(
             };
             Error::Input(format!("{shown}:{line}: {detail}"))
         })?;
-        rows.push((line, row));
+        visit(line, row)?;
     }
-    Ok(rows)
+    Ok(())
 }
 
 /// Reads `runs.csv` and checks every row against `experiment`: columns present, run ids
@@ -259,47 +273,52 @@ fn read_csv<T: serde::de::DeserializeOwned>(
 pub fn read_runs(path: &Path, experiment: &Experiment) -> Result<Vec<RunRecord>> {
     let shown = path.display();
     let columns = runs_header(experiment);
-    let rows = read_csv::<RunRow>(path, &columns)?;
     let n = experiment.id_space() as usize;
-    let mut records: Vec<Option<RunRecord>> = vec![None; n];
-    for (line, row) in rows {
+    // A bit per possible run id, and the records as they come (runs.csv is in run-id order).
+    let mut seen = vec![0u64; n.div_ceil(64)];
+    let mut records: Vec<RunRecord> = Vec::new();
+    let present = |seen: &[u64], id: u64| seen[(id / 64) as usize] & (1 << (id % 64)) != 0;
+    each_csv_row::<RunRow>(path, &columns, |line, row| {
         if let Some(problem) = row.check(experiment) {
             return Err(Error::Input(format!("{shown}:{line}: {problem}")));
         }
-        let id = row.run_id as usize;
-        if records[id].is_some() {
+        let id = row.run_id;
+        if present(&seen, id) {
             return Err(Error::Input(format!(
                 "{shown}:{line}: run_id: run {id} appears twice"
             )));
         }
-        records[id] = Some(row.into_record());
+        seen[(id / 64) as usize] |= 1 << (id % 64);
+        records.push(row.into_record());
+        Ok(())
+    })?;
+    if !records.is_sorted_by_key(|r| r.run_id) {
+        records.sort_unstable_by_key(|r| r.run_id);
     }
     // Every cell holds replicates 0..k with no gap: k = replicates, or under sequential
     // replication at least the pilot's.
     let spec = experiment.spec();
     for cell in experiment.cells() {
-        let present = (0..experiment.width())
-            .take_while(|&r| records[experiment.run_id(cell, r) as usize].is_some())
-            .count() as u32;
-        let gap = (present..experiment.width())
-            .find(|&r| records[experiment.run_id(cell, r) as usize].is_some());
-        if let Some(r) = gap {
+        let has = |r: u32| present(&seen, experiment.run_id(cell, r));
+        let count = (0..experiment.width()).take_while(|&r| has(r)).count() as u32;
+        if let Some(r) = (count..experiment.width()).find(|&r| has(r)) {
             return Err(Error::Input(format!(
-                "{shown}: cell {} has replicate {r} but not replicate {present}; run or merge the sweep first",
+                "{shown}: cell {} has replicate {r} but not replicate {count}; run or merge the sweep first",
                 cell.id
             )));
         }
-        let too_few = present < spec.replicates;
-        let too_many = spec.sequential.is_none() && present > spec.replicates;
+        let too_few = count < spec.replicates;
+        let too_many = spec.sequential.is_none() && count > spec.replicates;
         if too_few || too_many {
-            let total = records.iter().flatten().count();
             return Err(Error::Input(format!(
-                "{shown}: cell {} has {present} of the spec's {} replicates ({total} runs in all); run or merge the sweep first",
-                cell.id, spec.replicates
+                "{shown}: cell {} has {count} of the spec's {} replicates ({} runs in all); run or merge the sweep first",
+                cell.id,
+                spec.replicates,
+                records.len()
             )));
         }
     }
-    Ok(records.into_iter().flatten().collect())
+    Ok(records)
 }
 
 /// Reads `curves.csv`; a file with no rows is an error.

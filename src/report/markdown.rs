@@ -508,7 +508,7 @@ fn methods(s: &mut String) {
     );
     let _ = writeln!(
         s,
-        "- Seeds for 80% power are for the log-rank at α = 0.05, by simulation: both arms are resampled at a candidate size, the rejections of 400 simulated sweeps counted, and the size searched (Schoenfeld's approximation to start, then bisection to 2%); never below the 3 runs per arm at which the log-rank can reject at all. The A/A check splits the largest baseline cell in random halves and counts log-rank p < 0.05, the test's size on data like this; it warns above 8%, the level fewer than 5% of correct reports exceed (docs/coverage.md)."
+        "- Seeds for 80% power are for the log-rank at α = 0.05, by simulation: both arms are resampled at a candidate size, the rejections of 400 simulated sweeps counted, and the size searched (Schoenfeld's approximation to start, then bisection to 2%); never below the 3 runs per arm at which the log-rank can reject at all. The A/A check splits the largest baseline cell in random halves and counts log-rank p < 0.05, the test's size on data like this; it warns above 10% (with at least 10 events), a level fewer than 1% of correct reports exceed in every regime the coverage harness measured (docs/coverage.md)."
     );
     let _ = writeln!(
         s,

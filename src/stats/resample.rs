@@ -12,7 +12,7 @@
 use rand::Rng;
 use rand_distr::{Binomial, Distribution};
 
-use super::survival::{HalfCrossing, KaplanMeier, LogRank, TimeToEvent, log_rank_from};
+use super::survival::{KaplanMeier, LogRank, TimeToEvent, half_verdict, log_rank_from};
 
 /// Draws a resample's multiplicities by sequential binomials: category i gets
 /// Binomial(left, counts[i] / weight left), exact for any n in O(categories).
@@ -35,8 +35,8 @@ pub fn multinomial<R: Rng + ?Sized>(counts: &[u64], n: u64, rng: &mut R, out: &m
 }
 
 /// Below this many observations per category a resample is drawn as n indices (O(n), about a
-/// nanosecond each); above it as binomials (O(categories), tens of nanoseconds each).
-const INDEX_DRAWS_PER_CATEGORY: u64 = 24;
+/// nanosecond each); above it as binomials (O(categories), 50–80 ns each with their setup).
+const INDEX_DRAWS_PER_CATEGORY: u64 = 64;
 
 /// Draws bootstrap resamples (as multiplicities) of one sample given by its multiplicities.
 #[derive(Debug, Clone)]
@@ -83,35 +83,164 @@ impl Resampler {
         out.fill(0);
         match &self.category_of {
             Some(category_of) if size <= INDEX_DRAWS_PER_CATEGORY * self.counts.len() as u64 => {
-                draw_indices(category_of, size, rng, out)
+                draw_runs::<R, 1>(category_of, size, rng, out)
             }
             _ => multinomial(&self.counts, size, rng, out),
         }
     }
 }
 
-/// Adds `size` uniform draws from `category_of` into `out`. Each draw is 32 bits of
-/// a 64-bit output mapped to 0..n by Lemire's multiply-and-reject, which is exactly uniform.
-fn draw_indices<R: Rng + ?Sized>(category_of: &[u32], size: u64, rng: &mut R, out: &mut [u64]) {
-    let n = category_of.len() as u32;
+/// Below this many runs per category (summed over the metrics) a set of runs observed under
+/// several metrics is resampled by drawing runs, each draw counting in every metric at once;
+/// above it each metric's multiplicities are drawn as binomials on their own.
+const JOINT_DRAWS_PER_CATEGORY: u64 = 32;
+
+/// Bootstrap resamples of one set of runs observed under several metrics. Drawing runs (while
+/// n is small against the categories) makes every metric's resample one of the same runs, and
+/// costs one draw per run for all the metrics; for large n each metric's multiplicities are
+/// drawn as binomials on their own, in O(categories) — their joint distribution is then not
+/// kept, which no estimate uses (each is of one metric).
+#[derive(Debug, Clone)]
+pub struct JointResampler {
+    per_metric: Vec<Resampler>,
+    /// Where each metric's multiplicities start in the flat counts (and, last, their length).
+    offsets: Vec<usize>,
+    /// `slots[run · metrics + m]`: where run's category under metric m sits in the flat
+    /// counts, when runs are drawn.
+    slots: Option<Vec<u32>>,
+    n: u64,
+}
+
+impl JointResampler {
+    /// A resampler of `runs` observations, metric m's run i falling in category
+    /// `category_of[m][i]` of `categories[m]`.
+    pub fn new(categories: &[&Categories], category_of: Vec<Vec<u32>>) -> Self {
+        let n = categories.first().map_or(0, |c| c.n());
+        let mut offsets = vec![0];
+        for c in categories {
+            offsets.push(offsets.last().copied().unwrap_or(0) + c.len());
+        }
+        let total = *offsets.last().unwrap_or(&0) as u64;
+        let joint = n <= JOINT_DRAWS_PER_CATEGORY * total && total < u64::from(u32::MAX);
+        let metrics = categories.len();
+        let slots = joint.then(|| {
+            let mut slots = vec![0u32; n as usize * metrics];
+            for (m, cats) in category_of.iter().enumerate() {
+                for (run, &k) in cats.iter().enumerate() {
+                    slots[run * metrics + m] = (offsets[m] + k as usize) as u32;
+                }
+            }
+            slots
+        });
+        JointResampler {
+            per_metric: categories
+                .iter()
+                .map(|c| Resampler {
+                    counts: c.counts().to_vec(),
+                    n,
+                    category_of: None,
+                })
+                .collect(),
+            offsets,
+            slots,
+            n,
+        }
+    }
+
+    /// Whether runs are drawn (one stream for all metrics) rather than each metric's counts.
+    pub fn joint(&self) -> bool {
+        self.slots.is_some()
+    }
+
+    /// The flat counts' layout: metric m's multiplicities are `counts[offsets[m]..offsets[m + 1]]`.
+    pub fn offsets(&self) -> &[usize] {
+        &self.offsets
+    }
+
+    /// Draws one resample into the flat `counts` (see [`Self::offsets`]); `rngs[0]` serves every
+    /// metric when runs are drawn, `rngs[m]` metric m otherwise.
+    pub fn draw<R: Rng>(&self, rngs: &mut [R], counts: &mut [u64]) {
+        counts.fill(0);
+        match &self.slots {
+            Some(slots) => match self.per_metric.len() {
+                1 => draw_runs::<R, 1>(slots, self.n, &mut rngs[0], counts),
+                2 => draw_runs::<R, 2>(slots, self.n, &mut rngs[0], counts),
+                3 => draw_runs::<R, 3>(slots, self.n, &mut rngs[0], counts),
+                4 => draw_runs::<R, 4>(slots, self.n, &mut rngs[0], counts),
+                5 => draw_runs::<R, 5>(slots, self.n, &mut rngs[0], counts),
+                m => draw_runs_dyn(slots, m, self.n, &mut rngs[0], counts),
+            },
+            None => {
+                for (m, (resampler, rng)) in self.per_metric.iter().zip(rngs).enumerate() {
+                    let out = &mut counts[self.offsets[m]..self.offsets[m + 1]];
+                    multinomial(&resampler.counts, self.n, rng, out);
+                }
+            }
+        }
+    }
+}
+
+/// Draws `size` of the `slots.len() / M` runs uniformly with replacement (32 bits of a 64-bit
+/// output each, Lemire's multiply-and-reject: exactly uniform) and counts each in its `M` slots.
+/// (Four 16-bit draws per output measured slower: the counting, not the generator, is the cost.)
+fn draw_runs<R: Rng + ?Sized, const M: usize>(
+    slots: &[u32],
+    size: u64,
+    rng: &mut R,
+    counts: &mut [u64],
+) {
+    let (slots, _) = slots.as_chunks::<M>();
+    let n = slots.len() as u64;
     if n == 0 {
         return;
     }
-    let threshold = n.wrapping_neg() % n;
-    let mut left = size;
-    while left > 0 {
-        let word = rng.next_u64();
-        for half in [word as u32, (word >> 32) as u32] {
-            let m = u64::from(half) * u64::from(n);
-            if (m as u32) < threshold {
-                continue;
-            }
-            out[category_of[(m >> 32) as usize] as usize] += 1;
-            left -= 1;
-            if left == 0 {
-                break;
-            }
+    let mask = (1u64 << 32) - 1;
+    let threshold = ((1u64 << 32) - n) % n;
+    let mut count = |x: u64| -> bool {
+        let m = x * n;
+        if m & mask < threshold {
+            return false;
         }
+        for &slot in &slots[(m >> 32) as usize] {
+            counts[slot as usize] += 1;
+        }
+        true
+    };
+    let mut left = size;
+    while left >= 2 {
+        let word = rng.next_u64();
+        left -= u64::from(count(word & mask));
+        left -= u64::from(count(word >> 32));
+    }
+    while left > 0 {
+        left -= u64::from(count(rng.next_u64() & mask));
+    }
+}
+
+/// [`draw_runs`] for any number of metrics.
+fn draw_runs_dyn<R: Rng + ?Sized>(
+    slots: &[u32],
+    metrics: usize,
+    n: u64,
+    rng: &mut R,
+    counts: &mut [u64],
+) {
+    if n == 0 {
+        return;
+    }
+    let mask = (1u64 << 32) - 1;
+    let threshold = ((1u64 << 32) - n) % n;
+    let mut left = n;
+    while left > 0 {
+        let m = (rng.next_u64() & mask) * n;
+        if m & mask < threshold {
+            continue;
+        }
+        let run = (m >> 32) as usize;
+        for &slot in &slots[run * metrics..(run + 1) * metrics] {
+            counts[slot as usize] += 1;
+        }
+        left -= 1;
     }
 }
 
@@ -152,6 +281,14 @@ impl Categories {
     /// Number of observations.
     pub fn n(&self) -> u64 {
         self.counts.iter().sum()
+    }
+
+    /// The category of observation `o` (one of the sample's).
+    pub fn index_of(&self, o: &TimeToEvent) -> usize {
+        let first = self.times.partition_point(|&t| t < o.time);
+        (first..self.times.len())
+            .find(|&k| self.times[k] == o.time && self.observed[k] == o.observed)
+            .expect("an observation of the sample")
     }
 
     /// Number of categories.
@@ -241,18 +378,90 @@ impl Categories {
         area + previous_s * (tau - previous_time)
     }
 
+    /// In one pass over multiplicities `counts`: the restricted mean to `tau` (as
+    /// [`Self::restricted_mean`]), the events (as [`Self::events`]) and, when `median` is
+    /// asked for, the median (as [`Self::median`]; ∞ where not reached).
+    pub fn restricted_mean_events_median(
+        &self,
+        counts: &[u64],
+        tau: f64,
+        median: bool,
+    ) -> (f64, u64, f64) {
+        let mut at_risk: u64 = counts.iter().sum();
+        let (mut area, mut previous_time, mut previous_s, mut s) = (0.0, 0.0, 1.0, 1.0);
+        let (mut events, mut k, mut found) = (0u64, 0u32, !median);
+        let mut med = f64::INFINITY;
+        let mut area_done = false;
+        let mut i = 0;
+        while i < self.times.len() && at_risk > 0 {
+            let t = self.times[i];
+            let (mut d, mut total) = (0u64, 0u64);
+            while i < self.times.len() && self.times[i] == t {
+                total += counts[i];
+                if self.observed[i] {
+                    d += counts[i];
+                }
+                i += 1;
+            }
+            if total == 0 {
+                continue;
+            }
+            events += d;
+            s *= 1.0 - d as f64 / at_risk as f64;
+            if !area_done {
+                if t >= tau {
+                    area_done = true;
+                } else {
+                    area += previous_s * (t - previous_time);
+                    previous_time = t;
+                    previous_s = s;
+                }
+            }
+            if !found && d > 0 {
+                k += 1;
+                let factors = || {
+                    let mut f = Vec::new();
+                    self.walk(counts, |u, n, d, _| {
+                        if d > 0 {
+                            f.push((n, d));
+                        }
+                        u < t
+                    });
+                    f
+                };
+                if half_verdict(s, k, factors) {
+                    med = t;
+                    found = true;
+                }
+            }
+            at_risk -= total;
+        }
+        (area + previous_s * (tau - previous_time), events, med)
+    }
+
     /// The Kaplan–Meier median of the sample with multiplicities `counts` (as
     /// [`KaplanMeier::median`]; `None` when S stays above ½).
     pub fn median(&self, counts: &[u64]) -> Option<f64> {
-        let mut crossing = HalfCrossing::default();
+        let mut k = 0;
         let mut s = 1.0;
         let mut found = None;
         self.walk(counts, |t, at_risk, d, _| {
             if d == 0 {
                 return true;
             }
+            k += 1;
             s *= 1.0 - d as f64 / at_risk as f64;
-            if crossing.step(at_risk, d, s) {
+            let factors = || {
+                let mut f = Vec::new();
+                self.walk(counts, |u, n, d, _| {
+                    if d > 0 {
+                        f.push((n, d));
+                    }
+                    u < t
+                });
+                f
+            };
+            if half_verdict(s, k, factors) {
                 found = Some(t);
                 return false;
             }
@@ -621,6 +830,23 @@ mod tests {
     }
 
     #[test]
+    fn one_pass_gives_the_restricted_mean_the_events_and_the_median() {
+        let c = Categories::new(&sample());
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
+        let resampler = Resampler::new(c.counts());
+        let mut counts = vec![0; c.len()];
+        for _ in 0..500 {
+            resampler.draw(&mut rng, &mut counts);
+            for tau in [4.0, 6.5, 9.5, 10.0, 12.0] {
+                let (r, e, m) = c.restricted_mean_events_median(&counts, tau, true);
+                assert_eq!(r, c.restricted_mean(&counts, tau));
+                assert_eq!(e, c.events(&counts));
+                assert_eq!(m, c.median(&counts).unwrap_or(f64::INFINITY));
+            }
+        }
+    }
+
+    #[test]
     fn jackknife_by_category_equals_leaving_out_each_observation() {
         let data = sample();
         let c = Categories::new(&data);
@@ -700,18 +926,18 @@ mod tests {
     #[test]
     fn both_draws_keep_the_total_and_the_proportions() {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
-        let counts = [10, 0, 30, 60];
+        let counts = [100, 0, 300, 600];
         let mut out = [0; 4];
         let by_index = Resampler::new(&[1, 0, 3, 6]).category_of.unwrap();
         assert_eq!(by_index, [0, 2, 2, 2, 3, 3, 3, 3, 3, 3]);
-        // 100 runs in 4 categories: binomials; the same as indices.
+        // 1 000 runs in 4 categories: binomials; the same as indices.
         let binomials = Resampler::new(&counts);
         assert!(binomials.category_of.is_none());
         let indices = Resampler {
             category_of: Some(
                 by_index
                     .iter()
-                    .flat_map(|&k| std::iter::repeat_n(k, 10))
+                    .flat_map(|&k| std::iter::repeat_n(k, 100))
                     .collect(),
             ),
             ..binomials.clone()
@@ -720,16 +946,16 @@ mod tests {
             let mut sums = [0u64; 4];
             for _ in 0..4_000 {
                 resampler.draw(&mut rng, &mut out);
-                assert_eq!(out.iter().sum::<u64>(), 100);
+                assert_eq!(out.iter().sum::<u64>(), 1_000);
                 assert_eq!(out[1], 0);
                 for (s, o) in sums.iter_mut().zip(out) {
                     *s += o;
                 }
             }
-            // Means 10, 0, 30, 60 per draw: over 4 000 draws within 4 standard errors.
+            // Means 100, 0, 300, 600 per draw: over 4 000 draws within 4 standard errors.
             for (s, c) in sums.iter().zip(counts) {
-                let p = c as f64 / 100.0;
-                let se = (100.0 * p * (1.0 - p) / 4_000.0).sqrt();
+                let p = c as f64 / 1_000.0;
+                let se = (1_000.0 * p * (1.0 - p) / 4_000.0).sqrt();
                 assert!(
                     (*s as f64 / 4_000.0 - c as f64).abs() <= 4.0 * se + 1e-9,
                     "{name}: {sums:?}"

@@ -145,18 +145,29 @@ impl KaplanMeier {
 
     /// The median: the first time at which S ≤ ½; `None` when fewer than half had the event.
     ///
-    /// S is compared with ½ exactly, as the rational ∏(nᵢ − dᵢ)/nᵢ kept in lowest terms: the
-    /// float running product can land a hair above ½ where S is exactly ½ (0.5000000000000001)
-    /// and report the next event time. Should the rational outgrow 128 bits (thousands of
-    /// factors with censoring between events), the float is compared with ½ within 8·k ulps of
-    /// its k factors, which bounds the product's rounding error (each factor and product is
-    /// correctly rounded, so the relative error is below k·2⁻⁵³).
+    /// S is compared with ½ exactly: the float running product can land a hair above ½ where S
+    /// is exactly ½ (0.5000000000000001) and report the next event time. Where the float is
+    /// within its rounding bound of ½ (8·k ulps after k factors), the rational ∏(nᵢ − dᵢ)/nᵢ
+    /// decides, in lowest terms; should it outgrow 128 bits (thousands of factors with censoring
+    /// between events), the float within that bound does.
     pub fn median(&self) -> Option<f64> {
-        let mut crossing = HalfCrossing::default();
-        (0..self.times.len())
-            .filter(|&i| self.events[i] > 0)
-            .find(|&i| crossing.step(self.at_risk[i], self.events[i], self.survival[i]))
-            .map(|i| self.times[i])
+        let mut k = 0;
+        for i in 0..self.times.len() {
+            if self.events[i] == 0 {
+                continue;
+            }
+            k += 1;
+            let factors = || {
+                (0..=i)
+                    .filter(|&j| self.events[j] > 0)
+                    .map(|j| (self.at_risk[j], self.events[j]))
+                    .collect()
+            };
+            if half_verdict(self.survival[i], k, factors) {
+                return Some(self.times[i]);
+            }
+        }
+        None
     }
 
     /// The median's interval: the times at which the lower and upper log-log bands first reach
@@ -187,50 +198,44 @@ impl KaplanMeier {
     }
 }
 
-/// Whether a Kaplan–Meier product has reached ½, decided exactly: the product ∏(nᵢ − dᵢ)/nᵢ is
-/// kept as a rational in lowest terms, and where it outgrows 128 bits the float product is
-/// compared with ½ within 8·k ulps of its k factors (see [`KaplanMeier::median`]).
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct HalfCrossing {
-    num: u128,
-    den: u128,
-    exact: bool,
-    factors: u32,
-}
-
-impl Default for HalfCrossing {
-    fn default() -> Self {
-        HalfCrossing {
-            num: 1,
-            den: 1,
-            exact: true,
-            factors: 0,
-        }
+/// Whether a Kaplan–Meier product of `k` factors whose float value is `survival` is ≤ ½,
+/// when the float decides it: each factor and product is correctly rounded, so the float is
+/// within a relative 8·k·2⁻⁵³ of the exact product (factors far below ½ put the product far
+/// below ½ at once). `None` inside that band, where only the exact product can tell.
+pub(crate) fn float_half_verdict(survival: f64, k: u32) -> Option<bool> {
+    let tolerance = 8.0 * f64::from(k) * f64::EPSILON;
+    if survival > 0.5 * (1.0 + tolerance) {
+        Some(false)
+    } else if survival < 0.5 * (1.0 - tolerance) {
+        Some(true)
+    } else {
+        None
     }
 }
 
-impl HalfCrossing {
-    /// Multiplies in the factor (n − d)/n of a time with `d` > 0 events among `n` at risk, whose
-    /// float product is `survival`; returns whether the product is now ≤ ½.
-    pub(crate) fn step(&mut self, n: u64, d: u64, survival: f64) -> bool {
+/// Whether ∏(nᵢ − dᵢ)/nᵢ over `factors` (n at risk, d events) is ≤ ½, computed as a rational
+/// in lowest terms; `None` if it outgrows 128 bits.
+pub(crate) fn exact_half_verdict(factors: impl Iterator<Item = (u64, u64)>) -> Option<bool> {
+    let (mut num, mut den) = (1u128, 1u128);
+    for (n, d) in factors {
         let (n, d) = (u128::from(n), u128::from(d));
-        self.factors += 1;
-        if self.exact {
-            match (self.num.checked_mul(n - d), self.den.checked_mul(n)) {
-                (Some(a), Some(b)) => {
-                    let g = gcd(a, b).max(1);
-                    (self.num, self.den) = (a / g, b / g);
-                }
-                _ => self.exact = false,
-            }
-        }
-        if self.exact {
-            self.num <= self.den - self.num
-        } else {
-            let tolerance = 8.0 * f64::from(self.factors) * f64::EPSILON;
-            survival <= 0.5 * (1.0 + tolerance)
-        }
+        let (a, b) = (num.checked_mul(n - d)?, den.checked_mul(n)?);
+        let g = gcd(a, b).max(1);
+        (num, den) = (a / g, b / g);
     }
+    Some(num <= den - num)
+}
+
+/// The verdict at one event time: the float where it decides, else the exact product of
+/// `factors` (all factors so far), else the float within its rounding band.
+pub(crate) fn half_verdict(
+    survival: f64,
+    k: u32,
+    factors: impl FnOnce() -> Vec<(u64, u64)>,
+) -> bool {
+    float_half_verdict(survival, k)
+        .or_else(|| exact_half_verdict(factors().into_iter()))
+        .unwrap_or(survival <= 0.5 * (1.0 + 8.0 * f64::from(k) * f64::EPSILON))
 }
 
 fn gcd(mut a: u128, mut b: u128) -> u128 {

@@ -321,6 +321,7 @@ impl Experiment {
             bootstrap: self.spec.agent.bootstrap,
             advice_episodes: cell.advice_episodes,
             streams: Default::default(),
+            evaluation_shortcuts: true,
         })
     }
 

@@ -65,6 +65,46 @@ pub struct GridTraining<'a> {
     pub advice_episodes: Option<u32>,
     /// How the run's generators are laid out (see [`Streams`]).
     pub streams: Streams,
+    /// Exact shortcuts of the greedy evaluation (see [`EvaluationCache`]); the results are the
+    /// same with or without them (tested), only faster.
+    pub evaluation_shortcuts: bool,
+}
+
+/// What the greedy evaluation after each episode can skip, exactly. The grid world is
+/// deterministic and so is the evaluation policy, so (1) an evaluation that revisits a state is
+/// in a cycle and will never reach G — stop there; and (2) the path depends only on the greedy
+/// actions along it, so if no update since the last evaluation changed the greedy action of a
+/// state on its path, the next evaluation is the same path — reuse its result.
+#[derive(Debug, Clone)]
+struct EvaluationCache {
+    /// States of the last evaluation path, as a bit set.
+    path: Vec<u64>,
+    /// Its result.
+    result: Option<u32>,
+    /// Whether an update changed the greedy action of a state on the path since.
+    dirty: bool,
+    /// Whether it was computed with advice (advice can be withdrawn mid-run).
+    advised: bool,
+    /// States visited by the evaluation in progress.
+    visited: Vec<u64>,
+}
+
+impl EvaluationCache {
+    fn new(states: usize) -> Self {
+        let words = states.div_ceil(64);
+        EvaluationCache {
+            path: vec![0; words],
+            result: None,
+            dirty: true,
+            advised: false,
+            visited: vec![0; words],
+        }
+    }
+
+    #[inline]
+    fn on_path(&self, state: usize) -> bool {
+        self.path[state / 64] & (1 << (state % 64)) != 0
+    }
 }
 
 /// How a run's exploration and supervisor generators are laid out. It decides how long a
@@ -123,6 +163,41 @@ impl<'a> GridTraining<'a> {
         }
     }
 
+    /// The evaluation from S with the shortcuts of [`EvaluationCache`]: the same result as
+    /// [`Self::evaluate`].
+    fn evaluate_cached(
+        &self,
+        q: &QTable<N_ACTIONS>,
+        cache: &mut EvaluationCache,
+        advised: bool,
+    ) -> Option<u32> {
+        if !cache.dirty && cache.advised == advised {
+            return cache.result;
+        }
+        cache.visited.fill(0);
+        let mut state = self.world.start();
+        let mut result = None;
+        for step in 1..=self.eval_max_steps {
+            let (word, bit) = (state / 64, 1u64 << (state % 64));
+            if cache.visited[word] & bit != 0 {
+                break; // A cycle: G is never reached.
+            }
+            cache.visited[word] |= bit;
+            let action = self.advised(state).unwrap_or_else(|| q.greedy_first(state));
+            let (next, _, terminal) = self.world.step(state, action);
+            if terminal {
+                result = Some(step);
+                break;
+            }
+            state = next;
+        }
+        std::mem::swap(&mut cache.path, &mut cache.visited);
+        cache.result = result;
+        cache.dirty = false;
+        cache.advised = advised;
+        result
+    }
+
     /// A learner for this training: a fresh Q-table and the run's generators.
     pub fn learner(&self, seeds: &RunSeeds) -> GridLearner<'_, 'a> {
         GridLearner {
@@ -150,6 +225,9 @@ impl<'a> GridTraining<'a> {
         let unadvised = self.withdrawn();
         let mut convergence = ConvergenceTracker::default();
         let mut total_steps = 0u64;
+        let mut cache = self
+            .evaluation_shortcuts
+            .then(|| EvaluationCache::new(self.world.n_states()));
         for episode in 1..=self.episodes {
             if abandon.load(Ordering::Relaxed) {
                 return None;
@@ -163,9 +241,12 @@ impl<'a> GridTraining<'a> {
                 learner.explore = seeds.episode_rng(Stream::Exploration, episode);
                 learner.supervise = seeds.episode_rng(Stream::Supervisor, episode);
             }
-            let (steps, episode_return) = learner.episode_of(phase);
+            let (steps, episode_return) = learner.episode_of(phase, cache.as_mut());
             total_steps += u64::from(steps);
-            let eval_length = phase.evaluate(&learner.q);
+            let eval_length = match cache.as_mut() {
+                Some(cache) => phase.evaluate_cached(&learner.q, cache, self.advising(episode)),
+                None => phase.evaluate(&learner.q),
+            };
             convergence.record(episode, eval_length == Some(self.world.optimal_length()));
             on_episode(&GridEpisode {
                 episode,
@@ -216,11 +297,16 @@ impl GridLearner<'_, '_> {
     /// One training episode from S; returns (steps, return).
     pub fn episode(&mut self) -> (u32, f64) {
         let t = self.training;
-        self.episode_of(t)
+        self.episode_of(t, None)
     }
 
-    /// One training episode under the rules of `t` (the training, or it with advice withdrawn).
-    fn episode_of(&mut self, t: &GridTraining<'_>) -> (u32, f64) {
+    /// One training episode under the rules of `t` (the training, or it with advice withdrawn);
+    /// marks `cache` dirty when an update changes the greedy action of a state on its path.
+    fn episode_of(
+        &mut self,
+        t: &GridTraining<'_>,
+        mut cache: Option<&mut EvaluationCache>,
+    ) -> (u32, f64) {
         let AgentParams {
             alpha,
             gamma,
@@ -253,7 +339,14 @@ impl GridLearner<'_, '_> {
                 };
                 reward + gamma * value
             };
-            q.update(state, action, target, alpha);
+            match cache.as_deref_mut() {
+                Some(c) if !c.dirty && c.on_path(state) => {
+                    let before = q.greedy_first(state);
+                    q.update(state, action, target, alpha);
+                    c.dirty = q.greedy_first(state) != before;
+                }
+                _ => q.update(state, action, target, alpha),
+            }
             steps += 1;
             episode_return += reward;
             state = next;
