@@ -464,12 +464,12 @@ fn main() {
             );
             println!("| --- | --- | --- | --- | --- | --- |");
             let names = [
-                (0, "supervised: converged fraction (modified Wilson)"),
+                (0, "supervised: converged fraction (Agresti–Coull)"),
                 (1, "supervised: KM median (Brookmeyer–Crowley)"),
                 (2, "supervised: RMST (BCa)"),
                 (3, "supervised: ERT (BCa)"),
                 (4, "supervised: mean of observed (t)"),
-                (10, "baseline: converged fraction (modified Wilson)"),
+                (10, "baseline: converged fraction (Agresti–Coull)"),
                 (11, "baseline: KM median (Brookmeyer–Crowley)"),
                 (12, "baseline: RMST (BCa)"),
                 (13, "baseline: ERT (BCa)"),

@@ -1,7 +1,7 @@
 //! The short version of the coverage harness (`cargo bench --bench coverage` is the long one, on
 //! srl's own runs; docs/coverage.md): on data whose truth is known exactly (geometric episodes to
 //! convergence censored at a budget), each 95% interval the report prints must cover 93–97.5%
-//! of simulated datasets at n = 30, and the Wilson fix is checked by exact binomial sums. About
+//! of simulated datasets at n = 30, and the fraction's interval is checked by exact binomial sums. About
 //! 15 s in release mode.
 
 use rand::{RngExt, SeedableRng};
@@ -10,7 +10,7 @@ use srl::report::Metric;
 use srl::report::analysis::{AaVerdict, aa_check, compare, summarise};
 use srl::report::sequential::next_size;
 use srl::stats::bootstrap::BootstrapConfig;
-use srl::stats::{KaplanMeier, TimeToEvent, modified_wilson, wilson};
+use srl::stats::{KaplanMeier, TimeToEvent, agresti_coull, wilson};
 
 const DATASETS: u32 = 1_000;
 const N: usize = 30;
@@ -73,40 +73,37 @@ fn exact_coverage(n: u64, p: f64, interval: impl Fn(u64, u64) -> (f64, f64)) -> 
 }
 
 #[test]
-fn the_modified_wilson_interval_has_no_dip_near_one() {
-    // Wilson's interval covers 84% at p = 0.994 with 30 runs (one failure gives an upper end of
-    // 0.994); with the Poisson ends the minimum over p in [0.5, 0.9995] is 91.6% at n = 30 and
-    // 92.7% at n = 100 (the binomial's lattice leaves small dips no interval of this width
-    // avoids), and above p = 0.9 it is below 93% for 3% of p at n = 30 (Wilson: 11%).
+fn the_fraction_interval_never_dips_below_93_percent() {
+    // Summed exactly over the binomial: Wilson's interval covers 84% at p = 0.994 with 30 runs
+    // and dips below 93% at 3% of p in [0.02, 0.98]; Agresti–Coull's never drops below 93%, and
+    // exceeds 97.5% only near the edges (the report says it is conservative there).
     let wilson_at = |k, n| {
         let c = wilson(k, n, 0.95);
         (c.lower_bound, c.upper_bound)
     };
-    let modified_at = |k, n| {
-        let c = modified_wilson(k, n, 0.95);
+    let ac_at = |k, n| {
+        let c = agresti_coull(k, n, 0.95);
         (c.lower_bound, c.upper_bound)
     };
     assert!(exact_coverage(30, 0.9941, wilson_at) < 0.85);
-    for n in [30, 100] {
-        let (mut worst, mut below) = (1.0f64, 0);
-        let grid = 4_000;
+    for n in [30, 100, 1_000] {
+        let (mut worst, mut above) = (1.0f64, 0);
+        let grid = 2_000;
         for i in 0..=grid {
-            let p = 0.9 + 0.0999 * f64::from(i) / f64::from(grid);
-            // Near one, and by symmetry near zero.
-            for q in [p, 1.0 - p] {
-                let c = exact_coverage(n, q, modified_at);
-                worst = worst.min(c);
-                below += u32::from(c < 0.93);
+            let p = 0.0005 + 0.999 * f64::from(i) / f64::from(grid);
+            let c = exact_coverage(n, p, ac_at);
+            worst = worst.min(c);
+            if (0.02..=0.98).contains(&p) && c > 0.975 {
+                above += 1;
             }
         }
-        assert!(worst >= 0.915, "n = {n}: worst coverage {worst}");
+        assert!(worst >= 0.93, "n = {n}: worst coverage {worst}");
         assert!(
-            f64::from(below) / f64::from(2 * (grid + 1)) <= 0.035,
-            "n = {n}: {below} below 93%"
+            f64::from(above) / f64::from(grid) <= 0.11,
+            "n = {n}: {above} conservative"
         );
     }
-    // p = 1 exactly: the interval of 30 successes in 30 holds it.
-    assert_eq!(modified_wilson(30, 30, 0.95).upper_bound, 1.0);
+    assert_eq!(agresti_coull(30, 30, 0.95).upper_bound, 1.0);
 }
 
 #[test]

@@ -169,18 +169,12 @@ for n in (2, 3):
     out["logrank_extreme"].append({"n": n, "statistic": float(r.test_statistic), "p": float(r.p_value)})
 
 
-# Brown, Cai & DasGupta's modified Wilson: statsmodels' Wilson with the Poisson ends
-# lambda_x / n (lambda_x = chi2.ppf(alpha, 2x) / 2) for x <= x* (2 for n <= 50, else 3).
+# Agresti-Coull intervals.
 from statsmodels.stats.proportion import proportion_confint
-out["modified_wilson"] = []
-for k, n in [(0, 30), (1, 30), (2, 30), (3, 30), (28, 30), (29, 30), (30, 30), (3, 100), (97, 100), (50, 100)]:
-    lo, hi = proportion_confint(k, n, alpha=0.05, method="wilson")
-    xs = 2 if n <= 50 else 3
-    if 1 <= k <= xs:
-        lo = stats.chi2.ppf(0.05, 2 * k) / 2 / n
-    if 1 <= n - k <= xs:
-        hi = 1 - stats.chi2.ppf(0.05, 2 * (n - k)) / 2 / n
-    out["modified_wilson"].append({"k": k, "n": n, "lo": float(lo), "hi": float(hi)})
+out["agresti_coull"] = []
+for k, n in [(0, 30), (1, 30), (2, 30), (22, 30), (29, 30), (30, 30), (3, 100), (97, 100), (50, 100), (412, 1000)]:
+    lo, hi = proportion_confint(k, n, alpha=0.05, method="agresti_coull")
+    out["agresti_coull"].append({"k": k, "n": n, "lo": float(max(lo, 0.0)), "hi": float(min(hi, 1.0))})
 
 with open("tests/fixtures/stats_reference.json", "w") as f:
     json.dump(out, f, indent=1)

@@ -6,7 +6,7 @@ use srl::stats::bootstrap::{acceleration, bca_interval, percentile_interval};
 use srl::stats::compare::{holm, probability_of_improvement, welch_t_test};
 use srl::stats::resample::Jackknife;
 use srl::stats::{
-    KaplanMeier, TimeToEvent, clopper_pearson, log_rank, modified_wilson, t_interval, wilson,
+    KaplanMeier, TimeToEvent, agresti_coull, clopper_pearson, log_rank, t_interval, wilson,
 };
 
 fn reference() -> Value {
@@ -286,21 +286,21 @@ fn two_sample_bca_matches_scipy() {
 }
 
 #[test]
-fn modified_wilson_matches_statsmodels_with_poisson_ends() {
-    for case in reference()["modified_wilson"].as_array().unwrap() {
+fn agresti_coull_matches_statsmodels() {
+    for case in reference()["agresti_coull"].as_array().unwrap() {
         let (k, n) = (case["k"].as_u64().unwrap(), case["n"].as_u64().unwrap());
-        let ci = modified_wilson(k, n, 0.95);
+        let ci = agresti_coull(k, n, 0.95);
         close(
             ci.lower_bound,
             case["lo"].as_f64().unwrap(),
-            1e-10,
-            "modified wilson lo",
+            1e-12,
+            "agresti-coull lo",
         );
         close(
             ci.upper_bound,
             case["hi"].as_f64().unwrap(),
-            1e-10,
-            "modified wilson hi",
+            1e-12,
+            "agresti-coull hi",
         );
     }
 }

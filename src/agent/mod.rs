@@ -154,7 +154,8 @@ impl<const A: usize> QTable<A> {
         rng: &mut R,
     ) -> usize {
         if explore.sample(rng) {
-            rng.random_range(0..A)
+            // Through the u32 sampler: the values rand gives a small usize range, inlined.
+            rng.random_range(0..A as u32) as usize
         } else {
             self.greedy_random(state, rng)
         }
@@ -174,6 +175,20 @@ mod tests {
     use super::*;
     use rand::SeedableRng;
     use rand_xoshiro::Xoshiro256PlusPlus;
+
+    #[test]
+    fn small_ranges_draw_the_same_as_u32_as_as_usize() {
+        let mut a = Xoshiro256PlusPlus::seed_from_u64(5);
+        let mut b = a.clone();
+        for _ in 0..100_000 {
+            let x: usize = a.random_range(0..4usize);
+            let y = b.random_range(0..4u32) as usize;
+            assert_eq!(x, y);
+            let x: usize = a.random_range(0..3usize);
+            let y = b.random_range(0..3u32) as usize;
+            assert_eq!(x, y);
+        }
+    }
 
     #[test]
     fn one_update_worked_by_hand() {

@@ -214,8 +214,10 @@ impl Boxes {
             }
             let span = 360.0 - 2.0 * UPRIGHT_LIMIT_DEG;
             let width = span / self.swingup_theta_bins as f64;
-            let ith = (((psi - UPRIGHT_LIMIT_DEG) / width).floor().max(0.0) as usize)
-                .min(self.swingup_theta_bins - 1);
+            // `as usize` truncates toward zero and takes negatives to 0: the same bin as
+            // floor(·).max(0), without the out-of-line floor.
+            let ith =
+                (((psi - UPRIGHT_LIMIT_DEG) / width) as usize).min(self.swingup_theta_bins - 1);
             let ix = bin(x, state.x);
             let ixd = bin(xd, state.x_dot);
             let ithd = bin(thd, state.theta_dot);

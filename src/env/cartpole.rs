@@ -138,13 +138,8 @@ impl CartPoleState {
 /// sgn with sgn(0) = 0 (`f64::signum(0.0)` is 1, which would put friction on a cart at rest).
 #[inline]
 fn sgn(v: f64) -> f64 {
-    if v > 0.0 {
-        1.0
-    } else if v < 0.0 {
-        -1.0
-    } else {
-        0.0
-    }
+    // Without branches (the cart's velocity changes sign unpredictably): 1, −1 or 0 exactly.
+    f64::from(i8::from(v > 0.0) - i8::from(v < 0.0))
 }
 
 /// Wraps an angle to [−π, π) for observing, discretising or control; in-range angles are
@@ -155,7 +150,7 @@ pub fn wrap_angle(theta: f64) -> f64 {
     if (-PI..PI).contains(&theta) {
         theta
     } else {
-        let wrapped = theta - TAU * ((theta + PI) / TAU).floor();
+        let wrapped = theta - TAU * super::trig::floor((theta + PI) / TAU);
         // Rounding can land exactly on +π; fold it to the left end of the interval.
         if wrapped >= PI {
             wrapped - TAU
@@ -167,7 +162,7 @@ pub fn wrap_angle(theta: f64) -> f64 {
 
 impl CartPoleParams {
     /// Accelerations `(ẍ, θ̈)` at `state` under `force`.
-    #[inline]
+    #[inline(always)]
     pub fn accelerations(&self, state: &CartPoleState, force: f64) -> (f64, f64) {
         let (sin, cos) = sin_cos(state.theta);
         match self.friction {
@@ -221,7 +216,7 @@ impl CartPoleParams {
     }
 
     /// Advances `state` by one time step under `force`.
-    #[inline]
+    #[inline(always)]
     pub fn step(&self, state: &CartPoleState, force: f64) -> CartPoleState {
         let (xdd, thdd) = self.accelerations(state, force);
         let dt = self.dt;

@@ -36,7 +36,7 @@ const C6: f64 = f64::from_bits(0xBDA8_FAE9_BE88_38D4);
 /// working with the unwrapped angle as SPEC §3 requires.
 #[inline]
 pub fn sin_cos(x: f64) -> (f64, f64) {
-    let n = (x * TWO_OVER_PI).round();
+    let n = round_half_away(x * TWO_OVER_PI);
     let r = (x - n * PIO2_HEAD) - n * PIO2_TAIL;
     let z = r * r;
     let sin_poly = S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)));
@@ -45,17 +45,128 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     let half_z = 0.5 * z;
     let w = 1.0 - half_z;
     let cos_r = w + (((1.0 - w) - half_z) + z * cos_poly);
-    match (n as i64) & 3 {
-        0 => (sin_r, cos_r),
-        1 => (cos_r, -sin_r),
-        2 => (-sin_r, -cos_r),
-        _ => (-cos_r, sin_r),
-    }
+    // The quadrant without a branch (the swinging pole makes one unpredictable): odd quadrants
+    // swap sin and cos; the sine is negated in quadrants 2 and 3, the cosine in 1 and 2. A
+    // negation is a flip of the sign bit, so the bits are those of the `match` it replaces.
+    let q = (n as i64) & 3;
+    let swap = q & 1 == 1;
+    let (s, c) = if swap { (cos_r, sin_r) } else { (sin_r, cos_r) };
+    let sin_sign = ((q >> 1) as u64) << 63;
+    let cos_sign = (((q ^ (q >> 1)) & 1) as u64) << 63;
+    (
+        f64::from_bits(s.to_bits() ^ sin_sign),
+        f64::from_bits(c.to_bits() ^ cos_sign),
+    )
+}
+
+/// `x.round()` (halves away from zero) without the out-of-line libm call baseline x86-64 makes
+/// (no SSE4.1 `roundsd`): truncate through an integer, then step away from zero when the
+/// dropped fraction is at least ½. Exact for |x| < 2⁶³; the cart-pole's |x| stays below 10⁶.
+#[inline]
+pub fn round_half_away(x: f64) -> f64 {
+    let t = (x as i64) as f64;
+    let fraction = x - t; // exact: t and x share their leading bits
+    let r = if fraction >= 0.5 {
+        t + 1.0
+    } else if fraction <= -0.5 {
+        t - 1.0
+    } else {
+        t
+    };
+    // round(−0.3) is −0.0: keep the sign of x.
+    r.copysign(x)
+}
+
+/// `x.floor()` without the libm call, exact for |x| < 2⁶³ (−0.0 comes out as 0.0).
+#[inline]
+pub fn floor(x: f64) -> f64 {
+    let t = (x as i64) as f64;
+    if x < t { t - 1.0 } else { t }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The implementation before the branch-free quadrant and the inline rounding.
+    fn sin_cos_with_match(x: f64) -> (f64, f64) {
+        let n = (x * TWO_OVER_PI).round();
+        let r = (x - n * PIO2_HEAD) - n * PIO2_TAIL;
+        let z = r * r;
+        let sin_poly = S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)));
+        let sin_r = r + (z * r) * (S1 + z * sin_poly);
+        let cos_poly = z * (C1 + z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * C6)))));
+        let half_z = 0.5 * z;
+        let w = 1.0 - half_z;
+        let cos_r = w + (((1.0 - w) - half_z) + z * cos_poly);
+        match (n as i64) & 3 {
+            0 => (sin_r, cos_r),
+            1 => (cos_r, -sin_r),
+            2 => (-sin_r, -cos_r),
+            _ => (-cos_r, sin_r),
+        }
+    }
+
+    #[test]
+    fn the_branch_free_version_gives_the_same_bits() {
+        let mut x = -400.0f64;
+        while x < 400.0 {
+            let (a, b) = (sin_cos(x), sin_cos_with_match(x));
+            assert_eq!(
+                (a.0.to_bits(), a.1.to_bits()),
+                (b.0.to_bits(), b.1.to_bits()),
+                "{x}"
+            );
+            x += 0.000_731;
+        }
+        for k in -2000..2000 {
+            // Exact multiples of π/4 and their neighbours, where the quadrant changes.
+            let m = f64::from(k) * std::f64::consts::FRAC_PI_4;
+            for y in [
+                m,
+                f64::from_bits(m.to_bits() + 1),
+                f64::from_bits(m.to_bits().wrapping_sub(1)),
+            ] {
+                let (a, b) = (sin_cos(y), sin_cos_with_match(y));
+                assert_eq!(
+                    (a.0.to_bits(), a.1.to_bits()),
+                    (b.0.to_bits(), b.1.to_bits()),
+                    "{y}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn inline_round_and_floor_agree_with_std() {
+        let mut values = vec![
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.5,
+            -1.5,
+            2.5,
+            -2.5,
+            0.49999999999999994,
+            -0.49999999999999994,
+            1e15 + 0.5,
+            -1e15 - 0.5,
+        ];
+        let mut x = -1000.0f64;
+        while x < 1000.0 {
+            values.push(x);
+            x += 0.0137;
+        }
+        for v in values {
+            assert_eq!(
+                round_half_away(v).to_bits(),
+                v.round().to_bits(),
+                "round {v}"
+            );
+            assert_eq!(floor(v), v.floor(), "floor {v}");
+        }
+    }
 
     /// Distance in units in the last place, against the platform libm (an independent
     /// implementation).

@@ -23,7 +23,7 @@ use crate::stats::resample::{
     Categories, JointResampler, Ranks, log_rank_counts, probability_below,
     probability_below_jackknife,
 };
-use crate::stats::{TimeToEvent, clopper_pearson, log_rank, modified_wilson, t_interval, wilson};
+use crate::stats::{TimeToEvent, agresti_coull, clopper_pearson, log_rank, t_interval, wilson};
 use crate::sweep::{Cell, Experiment, RunRecord};
 
 pub use super::interval::{Caveat, Interval};
@@ -41,7 +41,7 @@ pub struct MetricSummary {
     pub n: u64,
     /// Runs whose event was observed.
     pub n_observed: u64,
-    /// Observed fraction with its modified Wilson interval.
+    /// Observed fraction with its Agresti–Coull interval.
     pub fraction: Interval,
     /// Kaplan–Meier median with its log-log (Brookmeyer–Crowley) interval; NaN = not reached.
     pub km_median: Interval,
@@ -374,7 +374,7 @@ pub fn summary_of(
 ) -> MetricSummary {
     let n = cats.n();
     let events = cats.events(cats.counts());
-    let fraction_ci = modified_wilson(events, n, cfg.confidence);
+    let fraction_ci = agresti_coull(events, n, cfg.confidence);
     let km = cats.kaplan_meier(cats.counts());
     let (median_lo, median_hi) = km.median_interval(cfg.confidence);
     let km_median = Interval::new(

@@ -107,7 +107,7 @@ pub fn render(model: &ReportModel) -> Value {
                             "horizon": h,
                             "n": s.n,
                             "n_observed": s.n_observed,
-                            "observed_fraction": estimate(&s.fraction, "observed / n", "Wilson score with Poisson ends near 0 and 1 (Brown, Cai & DasGupta 2001)", c),
+                            "observed_fraction": estimate(&s.fraction, "observed / n", "Agresti-Coull (conservative for fractions below 2% or above 98%)", c),
                             "km_median": estimate(&s.km_median, "Kaplan-Meier median (null: not reached within the horizon)", "Brookmeyer-Crowley, log-log pointwise bands", c),
                             "rmst": estimate(&s.rmst, "restricted mean to the horizon (area under Kaplan-Meier)", &boot("BCa"), c),
                             "ert": estimate(&s.ert, "expected running time = RMST / observed fraction", &boot("BCa"), c),

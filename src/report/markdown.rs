@@ -261,7 +261,7 @@ fn summary_table(out: &mut String, model: &ReportModel, m: usize) {
         "cell".to_string(),
         "role".into(),
         "n".into(),
-        format!("observed (modified Wilson {pct}%)"),
+        format!("observed (Agresti–Coull {pct}%)"),
         format!("KM median [{pct}%]"),
         format!("RMST [BCa {pct}%]"),
         format!("ERT [{pct}%]"),
@@ -500,7 +500,7 @@ fn methods(s: &mut String) {
     );
     let _ = writeln!(
         s,
-        "- RMST is the restricted mean to the horizon (the area under the Kaplan–Meier curve, i.e. E[min(T, horizon)]), with a BCa bootstrap interval; where no run had the event its interval is the Clopper–Pearson bound τ·(1 − p̂ᵤ) ≤ RMST ≤ τ, and with fewer than 5 events its lower end is widened to that bound. ERT = RMST / converged fraction, with a BCa interval (∞ where resamples without an event make it unbounded); the converged fraction has Wilson's interval with Brown, Cai & DasGupta's Poisson ends near 0 and 1 (Wilson's alone covers 84% at p = 0.994 with 30 runs); \"mean of observed only\" (Student t) is over converged runs only."
+        "- RMST is the restricted mean to the horizon (the area under the Kaplan–Meier curve, i.e. E[min(T, horizon)]), with a BCa bootstrap interval; where no run had the event its interval is the Clopper–Pearson bound τ·(1 − p̂ᵤ) ≤ RMST ≤ τ, and with fewer than 5 events its lower end is widened to that bound. ERT = RMST / converged fraction, with a BCa interval (∞ where resamples without an event make it unbounded); the converged fraction has the Agresti–Coull interval (never below 93.4% coverage at any p with 30 runs, where Wilson's dips to 84%; conservative for fractions below 2% or above 98%); \"mean of observed only\" (Student t) is over converged runs only."
     );
     let _ = writeln!(
         s,

@@ -11,5 +11,5 @@ pub mod resample;
 pub mod survival;
 
 pub use descriptive::{ConfidenceInterval, Estimate, mean, quantile, t_interval, variance};
-pub use proportion::{clopper_pearson, modified_wilson, wilson};
+pub use proportion::{agresti_coull, clopper_pearson, wilson};
 pub use survival::{KaplanMeier, LogRank, TimeToEvent, log_rank};

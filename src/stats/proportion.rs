@@ -1,6 +1,6 @@
 //! Success fractions.
 
-use statrs::distribution::{Beta, ChiSquared, ContinuousCDF, Normal};
+use statrs::distribution::{Beta, ContinuousCDF, Normal};
 
 use super::ConfidenceInterval;
 
@@ -85,33 +85,38 @@ pub fn clopper_pearson(successes: u64, n: u64, confidence: f64) -> ConfidenceInt
     }
 }
 
-/// Brown, Cai & DasGupta's (2001, §4.1.1) modified Wilson interval: Wilson's, except that with
-/// x ≤ x* successes the lower end is the one-sided Poisson bound λₓ/n, λₓ = ½·χ²₂ₓ quantile at
-/// α, and with n − x ≤ x* failures the upper end is 1 − λₙ₋ₓ/n (x* = 2 for n ≤ 50, else 3).
+/// Agresti & Coull's (1998) interval: the Wald interval around Wilson's centre, with n and k
+/// augmented by z² and z²/2 — ñ = n + z², p̃ = (k + z²/2)/ñ, p̃ ± z·√(p̃(1 − p̃)/ñ), clipped to
+/// [0, 1]. Reference: statsmodels' `proportion_confint(method="agresti_coull")`.
 ///
-/// Wilson's interval dips far below its level for p near 0 or 1: with n = 30 it covers 84% at
-/// p = 0.994 (one failure in 30 gives an upper end of 0.994); with the Poisson ends its minimum
-/// over p is 91.6% at n = 30 and 92.7% at n = 100 (exact binomial sums, tests/coverage.rs).
-pub fn modified_wilson(successes: u64, n: u64, confidence: f64) -> ConfidenceInterval {
-    let mut ci = wilson(successes, n, confidence);
+/// Why this and not Wilson's for a report's fractions: summed exactly over the binomial, Wilson's
+/// coverage dips to 91.7% (n = 30) and below 93% for 3% of p in [0.02, 0.98], and to 84% at
+/// p = 0.994; Agresti–Coull's never drops below 93.4% (n = 30) or 93.8% (n = 100) at any p, at
+/// the price of being conservative (over 97.5%) for p below 2% or above 98% (tests/coverage.rs).
+pub fn agresti_coull(successes: u64, n: u64, confidence: f64) -> ConfidenceInterval {
     if n == 0 {
-        return ci;
+        return ConfidenceInterval {
+            confidence_level: confidence,
+            lower_bound: f64::NAN,
+            upper_bound: f64::NAN,
+        };
     }
-    let limit = if n <= 50 { 2 } else { 3 };
-    let alpha = 1.0 - confidence;
-    let poisson = |x: u64| {
-        ChiSquared::new(2.0 * x as f64)
-            .expect("positive degrees of freedom")
-            .inverse_cdf(alpha)
-            / 2.0
-    };
-    let n_f = n as f64;
-    if (1..=limit).contains(&successes) {
-        ci.lower_bound = poisson(successes) / n_f;
+    let z = z_for(confidence);
+    let z2 = z * z;
+    let n_tilde = n as f64 + z2;
+    let p_tilde = (successes as f64 + z2 / 2.0) / n_tilde;
+    let half = z * (p_tilde * (1.0 - p_tilde) / n_tilde).sqrt();
+    ConfidenceInterval {
+        confidence_level: confidence,
+        lower_bound: if successes == 0 {
+            0.0
+        } else {
+            (p_tilde - half).max(0.0)
+        },
+        upper_bound: if successes == n {
+            1.0
+        } else {
+            (p_tilde + half).min(1.0)
+        },
     }
-    let failures = n - successes;
-    if (1..=limit).contains(&failures) {
-        ci.upper_bound = 1.0 - poisson(failures) / n_f;
-    }
-    ci
 }

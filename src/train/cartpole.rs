@@ -513,7 +513,7 @@ impl CartPoleLearner<'_, '_> {
                     {
                         lq.nearest_action(lq.command(&state))
                     }
-                    _ => self.explore.random_range(0..3),
+                    _ => self.explore.random_range(0..3u32) as usize,
                 }
             } else {
                 q.greedy_random(s, &mut self.explore)
