@@ -82,6 +82,52 @@ fn gridworld(c: &mut Criterion) {
     group.finish();
 }
 
+/// Whole trainings of the SPEC grid experiment (150 episodes, the greedy evaluation after each),
+/// with and without the exact evaluation shortcuts: time per training.
+fn gridworld_training(c: &mut Criterion) {
+    let map = GridMap::paper();
+    let advice = WaypointSet::paper()
+        .advice_table(&map)
+        .expect("paper waypoints fit");
+    let world = GridWorld::new(map);
+    let mut group = c.benchmark_group("gridworld_training");
+    group.throughput(Throughput::Elements(1));
+    for (name, fraction, table) in [
+        ("unsupervised", 0.0, &[][..]),
+        ("waypoints_f1", 1.0, &advice[..]),
+    ] {
+        for shortcuts in [false, true] {
+            let training = GridTraining {
+                world: &world,
+                advice: table,
+                agent: AgentParams::GRIDWORLD,
+                supervisor_fraction: fraction,
+                episodes: 150,
+                max_steps: 10_000,
+                eval_max_steps: 200,
+                bootstrap: Bootstrap::AdviceConsistent,
+                advice_episodes: None,
+                streams: Streams::PerRun,
+                evaluation_shortcuts: shortcuts,
+            };
+            let key = stable_key(name);
+            let label = if shortcuts {
+                "shortcuts"
+            } else {
+                "full_evaluation"
+            };
+            let mut r = 0u64;
+            group.bench_function(format!("{name}/{label}"), |b| {
+                b.iter(|| {
+                    r += 1;
+                    black_box(training.run(&RunSeeds::derive(7, r, key), |_| {}))
+                })
+            });
+        }
+    }
+    group.finish();
+}
+
 fn cartpole(c: &mut Criterion) {
     let params = CartPoleParams::default();
     let boxes = Boxes::paper();
@@ -143,6 +189,6 @@ fn cartpole(c: &mut Criterion) {
 criterion_group! {
     name = benches;
     config = Criterion::default().measurement_time(Duration::from_secs(4)).warm_up_time(Duration::from_secs(1));
-    targets = gridworld, cartpole
+    targets = gridworld, gridworld_training, cartpole
 }
 criterion_main!(benches);

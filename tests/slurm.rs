@@ -292,11 +292,21 @@ fn a_sharded_sweep_runs_as_a_slurm_job_array_and_merges_to_the_local_result() {
         ));
     }
     for f in &files {
-        assert_eq!(
+        let (a, b) = (
             std::fs::read(local.join(f)).unwrap(),
             std::fs::read(out.join(f)).unwrap(),
-            "{f} differs between the SLURM sweep and the local run"
         );
+        if a != b {
+            let (a, b) = (String::from_utf8_lossy(&a), String::from_utf8_lossy(&b));
+            let first = a.lines().zip(b.lines()).position(|(x, y)| x != y);
+            let line = first.map_or(a.lines().count().min(b.lines().count()), |i| i);
+            panic!(
+                "{f} differs between the SLURM sweep and the local run at line {}:\n  local: {}\n  slurm: {}",
+                line + 1,
+                a.lines().nth(line).unwrap_or("(end of file)"),
+                b.lines().nth(line).unwrap_or("(end of file)")
+            );
+        }
     }
     // The merged manifest says where the shards ran.
     let manifest: serde_json::Value =

@@ -1,6 +1,7 @@
 //! `srl-sweep run`: the parallel, resumable, shardable sweep, then its report.
 
 use std::path::PathBuf;
+use std::sync::Mutex;
 use std::time::{Duration, Instant, SystemTime};
 
 use srl::error::{Error, Result};
@@ -10,7 +11,7 @@ use srl::report::sequential::{self, SequentialPlan};
 use srl::spec::Override;
 use srl::spec::document::apply_overrides;
 use srl::sweep::finalize::{Collection, Timing, finalize, manifest};
-use srl::sweep::ledger::{Expectation, LedgerWriter, finished_runs, scan};
+use srl::sweep::ledger::{Expectation, LedgerWriter, scan};
 use srl::sweep::lock::{Lock, Mode};
 use srl::sweep::merge::ShardFiles;
 use srl::sweep::shard::{Shard, TASK_INDEX_VARIABLES};
@@ -221,11 +222,19 @@ pub fn run(args: &RunArgs) -> Result<()> {
     let base_plan = experiment.base_plan();
     let start_time = SystemTime::now();
     let started = Instant::now();
+    // The ledger is read once, into what the outputs need; new runs are folded in as they are
+    // written, so nothing is read back at the end.
+    let mut collection = Collection::new(&experiment, args.save_curves && shard.is_none());
+    let scanned = scan(&ledger_path, &expect, |e| {
+        collection.add(e);
+        Ok(())
+    })?;
+    let writer = LedgerWriter::open(&ledger_path, scanned.complete_len)?;
     let mut stage = Stage {
         experiment: &experiment,
         shard,
-        ledger_path: &ledger_path,
-        expect: &expect,
+        writer,
+        collection: Mutex::new(collection),
         signals: &signals,
         requested_jobs,
         quiet: args.quiet,
@@ -237,7 +246,10 @@ pub fn run(args: &RunArgs) -> Result<()> {
     let mut plan = base_plan;
     // Sequential replication: each batch's runs plan the next, until none asks for more.
     while outcome.complete
-        && let Some(next) = sequential_plan(&experiment, &ledger_path, &expect)?
+        && let Some(next) = {
+            let collection = stage.collection.lock().expect("collection");
+            sequential_plan(&experiment, &collection)
+        }
     {
         if !args.quiet {
             let per_cell = next.plan.per_cell();
@@ -300,7 +312,8 @@ pub fn run(args: &RunArgs) -> Result<()> {
     };
     match (&shard, &files) {
         (Some(s), Some(files)) => {
-            files.finish(&experiment, &timing)?;
+            let collection = stage.collection.into_inner().expect("collection");
+            files.finish(&experiment, &collection, &timing)?;
             if !args.quiet {
                 eprintln!(
                     "shard {}/{}: {} runs in {:.2} s; when every shard is done: srl-sweep merge {}",
@@ -313,11 +326,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
             }
         }
         _ => {
-            let mut collection = Collection::new(&experiment, args.save_curves);
-            scan(&ledger_path, &expect, |e| {
-                collection.add(e);
-                Ok(())
-            })?;
+            let collection = stage.collection.into_inner().expect("collection");
             let m = manifest(
                 &experiment,
                 &plan,
@@ -358,8 +367,9 @@ struct Outcome {
 struct Stage<'a> {
     experiment: &'a Experiment,
     shard: Option<Shard>,
-    ledger_path: &'a std::path::Path,
-    expect: &'a Expectation<'a>,
+    writer: LedgerWriter,
+    /// Every run of the ledger, read at the start and added to as runs are written.
+    collection: Mutex<Collection>,
     signals: &'a Signals,
     requested_jobs: usize,
     quiet: bool,
@@ -371,18 +381,19 @@ struct Stage<'a> {
 impl Stage<'_> {
     fn run(&mut self, plan: &Plan) -> Result<Outcome> {
         let e = self.experiment;
-        let (finished, scanned) = finished_runs(self.ledger_path, self.expect)?;
         let mine: Vec<u64> = e
             .planned_ids(plan)
             .into_iter()
             .filter(|(index, _)| self.shard.as_ref().is_none_or(|s| s.owns(*index)))
             .map(|(_, id)| id)
             .collect();
-        let pending: Vec<u64> = mine
-            .iter()
-            .copied()
-            .filter(|&id| !finished[id as usize])
-            .collect();
+        let pending: Vec<u64> = {
+            let collection = self.collection.lock().expect("collection");
+            mine.iter()
+                .copied()
+                .filter(|&id| !collection.has(id))
+                .collect()
+        };
         let already = (mine.len() - pending.len()) as u64;
         if pending.is_empty() {
             return Ok(Outcome {
@@ -393,15 +404,23 @@ impl Stage<'_> {
         }
         let jobs = cap_jobs(self.requested_jobs, pending.len(), self.quiet);
         self.jobs = self.jobs.max(jobs);
-        let mut writer = LedgerWriter::open(self.ledger_path, scanned.complete_len)?;
         let display = ProgressDisplay::new(self.quiet, pending.len() as u64);
         let signals = self.signals;
-        let executed = execute(e, &pending, jobs, &mut writer, &signals.flags, &|p| {
-            signals.progress(jobs, p.done, p.in_flight);
-            if let Some(d) = &display {
-                d.update(p);
-            }
-        });
+        let collection = &self.collection;
+        let executed = execute(
+            e,
+            &pending,
+            jobs,
+            &mut self.writer,
+            &signals.flags,
+            &|p| {
+                signals.progress(jobs, p.done, p.in_flight);
+                if let Some(d) = &display {
+                    d.update(p);
+                }
+            },
+            &|entry| collection.lock().expect("collection").add(entry),
+        );
         if let Some(d) = &display {
             d.finish();
         }
@@ -416,21 +435,10 @@ impl Stage<'_> {
     }
 }
 
-/// Where a sequential spec stands, from the runs in the ledger.
-fn sequential_plan(
-    experiment: &Experiment,
-    ledger_path: &std::path::Path,
-    expect: &Expectation<'_>,
-) -> Result<Option<SequentialPlan>> {
-    if experiment.spec().sequential.is_none() {
-        return Ok(None);
-    }
-    let mut runs = Vec::new();
-    scan(ledger_path, expect, |e| {
-        runs.push(e.record);
-        Ok(())
-    })?;
-    runs.sort_by_key(|r| r.run_id);
+/// Where a sequential spec stands, from the runs collected so far.
+fn sequential_plan(experiment: &Experiment, collection: &Collection) -> Option<SequentialPlan> {
+    experiment.spec().sequential.as_ref()?;
+    let runs: Vec<_> = collection.records().cloned().collect();
     let cfg = bootstrap_config(experiment.spec());
-    Ok(sequential::plan(experiment, &runs, &cfg))
+    sequential::plan(experiment, &runs, &cfg)
 }

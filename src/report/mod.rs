@@ -84,6 +84,7 @@ pub fn write(dir: &SweepDir, model: &ReportModel) -> Result<()> {
         write(&format!("figures/{}", figure.file), svg.as_bytes())?;
     }
     write("summary.csv", &tables::summary_csv(model)?)?;
+    write("summary_long.csv", &tables::summary_long_csv(model)?)?;
     write("comparisons.csv", &tables::comparisons_csv(model)?)?;
     let mut json = serde_json::to_string_pretty(&json::render(model)).expect("serialisable");
     json.push('\n');

@@ -219,3 +219,71 @@ pub fn comparisons_csv(model: &ReportModel) -> Result<Vec<u8>> {
     }
     csv_bytes(&header, rows)
 }
+
+/// The bytes of summary_long.csv: summary.csv in long form, one row per cell, metric and
+/// estimator (`cell_id, <axes>, role, metric, estimator, value, lo, hi, caveat, method`), for
+/// seaborn's `hue=` and polars' `pivot`.
+pub fn summary_long_csv(model: &ReportModel) -> Result<Vec<u8>> {
+    let analysis = &model.analysis;
+    let task = model.meta.task;
+    let b = model.meta.bootstrap.resamples;
+    let mut header: Vec<&str> = vec!["cell_id"];
+    header.extend(axis_columns(task));
+    header.extend([
+        "role",
+        "metric",
+        "estimator",
+        "value",
+        "lo",
+        "hi",
+        "caveat",
+        "method",
+    ]);
+    let boot = |kind: &str| format!("{kind} bootstrap B={b}");
+    let mut rows = Vec::new();
+    for cell in &model.cells {
+        let lead = || {
+            let mut row = vec![cell.id.to_string()];
+            row.extend(fields_of(task, model.meta.episodes, cell));
+            row.push(role(cell).into());
+            row
+        };
+        let mut push = |metric: &str, estimator: &str, i: &Interval, method: String| {
+            let mut row = lead();
+            row.extend([metric.to_string(), estimator.to_string()]);
+            row.extend(triple(i));
+            row.push(caveat(i));
+            row.push(method);
+            rows.push(row);
+        };
+        for (m, s) in analysis.summaries[cell.id].iter().enumerate() {
+            let metric = analysis.metrics[m].name();
+            let fraction = if m == 0 {
+                "converged_fraction"
+            } else {
+                "observed_fraction"
+            };
+            push(metric, fraction, &s.fraction, "Agresti-Coull".into());
+            push(
+                metric,
+                "km_median",
+                &s.km_median,
+                "Brookmeyer-Crowley".into(),
+            );
+            push(metric, "rmst", &s.rmst, boot("BCa"));
+            push(metric, "ert", &s.ert, boot("BCa"));
+            push(
+                metric,
+                "mean_observed",
+                &s.mean_observed,
+                "Student t".into(),
+            );
+        }
+        for (k, s) in analysis.value_summaries[cell.id].iter().enumerate() {
+            let measure = analysis.measures[k].name();
+            push(measure, "mean", &s.mean, "Student t".into());
+            push(measure, "median", &s.median, boot("percentile"));
+        }
+    }
+    csv_bytes(&header, rows)
+}

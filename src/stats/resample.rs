@@ -15,7 +15,7 @@ use rand_distr::{Binomial, Distribution};
 use super::survival::{KaplanMeier, LogRank, TimeToEvent, half_verdict, log_rank_from};
 
 /// Draws a resample's multiplicities by sequential binomials: category i gets
-/// Binomial(left, counts[i] / weight left), exact for any n in O(categories).
+/// Binomial(left, counts\[i\] / weight left), exact for any n in O(categories).
 pub fn multinomial<R: Rng + ?Sized>(counts: &[u64], n: u64, rng: &mut R, out: &mut [u64]) {
     let total: u64 = counts.iter().sum();
     let (mut left, mut weight) = (n, total);

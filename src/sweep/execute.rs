@@ -52,8 +52,9 @@ pub struct Executed {
     pub stopped: bool,
 }
 
-/// Runs `pending` on a pool of `jobs` threads, appending each finished run to `ledger` at once.
-/// A write error stops the execution and is returned.
+/// Runs `pending` on a pool of `jobs` threads, appending each finished run to `ledger` at once
+/// and then handing it to `on_written` (to fold into what the outputs need, so the ledger is
+/// never read back). A write error stops the execution and is returned.
 pub fn execute(
     experiment: &Experiment,
     pending: &[u64],
@@ -61,6 +62,7 @@ pub fn execute(
     ledger: &mut LedgerWriter,
     flags: &StopFlags,
     on_progress: &(dyn Fn(Progress) + Sync),
+    on_written: &(dyn Fn(LedgerEntry) + Sync),
 ) -> Result<Executed> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(jobs)
@@ -85,7 +87,8 @@ pub fn execute(
             };
             let steps = run.record.total_steps;
             // Serialise outside the lock: the lock is held only for the write.
-            let line = LedgerEntry::new(&hash, run).to_line();
+            let entry = LedgerEntry::new(&hash, run);
+            let line = entry.to_line();
             let written = ledger.lock().expect("ledger lock").append(&line);
             if let Err(e) = written {
                 *write_error.lock().expect("error lock") = Some(e);
@@ -93,6 +96,7 @@ pub fn execute(
                 started.fetch_sub(1, Ordering::Relaxed);
                 return;
             }
+            on_written(entry);
             let n = done.fetch_add(1, Ordering::Relaxed) + 1;
             let total_steps = env_steps.fetch_add(steps, Ordering::Relaxed) + steps;
             let in_flight = started.load(Ordering::Relaxed).saturating_sub(n);

@@ -92,6 +92,11 @@ impl Collection {
         self.records[id] = Some(r);
     }
 
+    /// Whether run `run_id` was collected.
+    pub fn has(&self, run_id: u64) -> bool {
+        self.records[run_id as usize].is_some()
+    }
+
     /// Runs collected.
     pub fn runs(&self) -> u64 {
         self.runs

@@ -282,3 +282,38 @@ impl LedgerWriter {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use rand::{Rng, SeedableRng};
+    use rand_xoshiro::Xoshiro256PlusPlus;
+
+    use crate::sweep::record::CartPoleRecord;
+
+    /// A merged sweep is byte-identical to an unsharded one only if every float survives the
+    /// ledger's JSON exactly (serde_json's default parser is off by an ulp for some values,
+    /// e.g. 92.47138982371365 came back as ...364 before `float_roundtrip`).
+    #[test]
+    fn every_float_survives_the_ledger_bit_for_bit() {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
+        let mut values = vec![92.47138982371365, 101.57464564178841, 27.326178744197158];
+        while values.len() < 20_000 {
+            let x = f64::from_bits(rng.next_u64());
+            if x.is_finite() {
+                values.push(x);
+            }
+            values.push((rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64 * 300.0);
+        }
+        for x in values {
+            let record = CartPoleRecord {
+                auc: x,
+                entry_lq_command: Some(x),
+                ..CartPoleRecord::default()
+            };
+            let text = serde_json::to_string(&record).unwrap();
+            let back: CartPoleRecord = serde_json::from_str(&text).unwrap();
+            assert_eq!(back.auc.to_bits(), x.to_bits(), "{text}");
+            assert_eq!(back.entry_lq_command.map(f64::to_bits), Some(x.to_bits()));
+        }
+    }
+}

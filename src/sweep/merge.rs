@@ -80,14 +80,14 @@ impl<'d> ShardFiles<'d> {
         .then_some(value)
     }
 
-    /// Writes the completed shard's CSV and manifest (the manifest last: it marks completion).
-    pub fn finish(&self, experiment: &Experiment, timing: &Timing) -> Result<()> {
-        let mut collection = Collection::new(experiment, false);
-        let expect = Expectation::new(experiment, Some(self.shard));
-        scan(&self.ledger_path(), &expect, |e| {
-            collection.add(e);
-            Ok(())
-        })?;
+    /// Writes the completed shard's CSV and manifest (the manifest last: it marks completion)
+    /// from `collection`, every run of its ledger.
+    pub fn finish(
+        &self,
+        experiment: &Experiment,
+        collection: &Collection,
+        timing: &Timing,
+    ) -> Result<()> {
         write_atomic(
             &self.csv_path(),
             &runs_csv(experiment, collection.records())?,

@@ -65,7 +65,7 @@ pub struct GridTraining<'a> {
     pub advice_episodes: Option<u32>,
     /// How the run's generators are laid out (see [`Streams`]).
     pub streams: Streams,
-    /// Exact shortcuts of the greedy evaluation (see [`EvaluationCache`]); the results are the
+    /// Exact shortcuts of the greedy evaluation (see `EvaluationCache`); the results are the
     /// same with or without them (tested), only faster.
     pub evaluation_shortcuts: bool,
 }
