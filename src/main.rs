@@ -24,9 +24,12 @@ fn main() {
         Command::Status(args) => cli::status::status(&args),
         Command::Slurm(args) => cli::slurm::slurm(&args),
         Command::Report(args) => cli::report::report(&args),
+        Command::Compare(args) => cli::compare::compare(&args),
         Command::Lq(args) => cli::lq::lq(&args),
         Command::Rollout(args) => cli::rollout::rollout(&args),
         Command::Train(args) => cli::train::train(&args),
+        Command::Completions(args) => cli::docs::completions(&args),
+        Command::Man => cli::docs::man(),
     };
     let code = match result {
         Ok(()) => 0,

@@ -14,7 +14,14 @@ fn repo(path: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(path)
 }
 
-const REPORT_FILES: [&str; 4] = ["summary.csv", "comparisons.csv", "report.md", "report.json"];
+const REPORT_FILES: [&str; 6] = [
+    "summary.csv",
+    "summary_long.csv",
+    "comparisons.csv",
+    "report.md",
+    "report.json",
+    "report.html",
+];
 
 fn report_bytes(dir: &Path) -> Vec<(String, Vec<u8>)> {
     let mut files: Vec<(String, Vec<u8>)> = REPORT_FILES
@@ -143,8 +150,11 @@ fn a_sweep_ends_with_its_report_and_the_columns_are_there() {
             "{file} has too little text"
         );
     }
-    assert!(out.join("figures/km_e_conv_cell1.svg").exists());
-    assert!(out.join("figures/learning_curve_steps_cell1.svg").exists());
+    assert!(out.join("figures/km_e_conv_cell001.svg").exists());
+    assert!(
+        out.join("figures/learning_curve_steps_cell001.svg")
+            .exists()
+    );
 }
 
 #[test]
@@ -210,9 +220,9 @@ fn cartpole_reports_have_the_impulse_figures() {
         "impulse_x.svg",
         "distribution_catch_steps.svg",
         "distribution_tolerance_pos.svg",
-        "learning_curve_eval_score_cell1.svg",
-        "learning_curve_steps_upright_cell1.svg",
-        "learning_curve_longest_upright_cell1.svg",
+        "learning_curve_eval_score_cell001.svg",
+        "learning_curve_steps_upright_cell001.svg",
+        "learning_curve_longest_upright_cell001.svg",
     ] {
         assert!(out.join("figures").join(f).exists(), "{f}");
     }

@@ -535,7 +535,7 @@ fn force_removes_only_what_srl_wrote() {
     }
     assert!(!out.join("shards/shard-0-of-2.jsonl").exists());
     assert!(out.join("runs.csv").exists());
-    assert!(out.join("figures/km_e_conv_cell1.svg").exists());
+    assert!(out.join("figures/km_e_conv_cell001.svg").exists());
 }
 
 #[test]

@@ -21,6 +21,8 @@ pub struct MergeArgs {
     /// Write runs.csv, curves.csv and manifest.json only; `srl-sweep report DIR` later.
     #[arg(long)]
     pub no_report: bool,
+    #[command(flatten)]
+    pub look: super::report::LookArgs,
 }
 
 /// `srl-sweep merge`.
@@ -44,7 +46,7 @@ pub fn merge(args: &MergeArgs) -> Result<()> {
             if args.no_report {
                 return Ok(());
             }
-            super::report::write_report(&dir, false, None, &signals)
+            super::report::write_report(&dir, false, None, &args.look.options(), &signals)
         }
         Err(shard::Unfinished(status)) => Err(Error::Input(format!(
             "{}: not every shard is complete; nothing was merged\n{}",

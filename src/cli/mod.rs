@@ -2,6 +2,8 @@
 //! that prints, draws progress or installs signal handlers; everything it runs is the `srl`
 //! library's.
 
+pub mod compare;
+pub mod docs;
 pub mod lq;
 pub mod merge;
 pub mod progress;
@@ -23,7 +25,7 @@ use srl::spec::{Override, Section, Spec};
 
 /// srl: how much does a supervisor speed up Q-learning?
 #[derive(Debug, Parser)]
-#[command(name = "srl-sweep", version, about, long_about = None)]
+#[command(name = "srl-sweep", version, about, long_about = None, propagate_version = true)]
 #[command(
     after_help = "Run a sweep with `srl-sweep SPEC.toml` (the same as `srl-sweep run SPEC.toml`)."
 )]
@@ -49,19 +51,39 @@ pub enum Command {
     /// Recompute the report (summary.csv, comparisons.csv, report.md, report.json, figures/)
     /// from a sweep directory's spec.toml, runs.csv and curves.csv.
     Report(report::ReportArgs),
+    /// Compare sweep B with sweep A cell by cell (cells matched by their parameters); writes
+    /// compare.md and compare.csv.
+    Compare(compare::CompareArgs),
     /// Print the LQ design for the spec's cart-pole and `[lq]` weights (defaults without a spec).
     Lq(lq::LqArgs),
     /// Simulate the cart-pole under a controller and write its trajectory as CSV.
     Rollout(rollout::RolloutArgs),
     /// One training run, printed episode by episode, then its metrics.
     Train(train::TrainArgs),
+    /// Print a shell completion script (bash, zsh, fish, elvish, powershell).
+    Completions(docs::CompletionsArgs),
+    /// Print the man page (roff).
+    Man,
 }
 
 /// `srl-sweep SPEC.toml ...` means `srl-sweep run SPEC.toml ...`.
 pub fn insert_default_subcommand(mut args: Vec<String>) -> Vec<String> {
-    const COMMANDS: [&str; 11] = [
-        "run", "validate", "merge", "status", "slurm", "report", "lq", "rollout", "train", "help",
+    const COMMANDS: [&str; 15] = [
+        "run",
+        "validate",
+        "merge",
+        "status",
+        "slurm",
+        "report",
+        "compare",
+        "lq",
+        "rollout",
+        "train",
+        "completions",
+        "man",
+        "help",
         "-h",
+        "-V",
     ];
     if let Some(first) = args.get(1) {
         let is_flag = first.starts_with('-');

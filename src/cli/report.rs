@@ -4,7 +4,7 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use srl::error::{Error, Result};
-use srl::report::{self, ReportModel};
+use srl::report::{self, ReportModel, ReportOptions};
 use srl::sweep::SweepDir;
 
 use super::signal::Signals;
@@ -17,7 +17,34 @@ pub struct ReportArgs {
     /// Worker threads (default: SLURM_CPUS_PER_TASK if set, else the available cores).
     #[arg(long)]
     pub jobs: Option<usize>,
+    #[command(flatten)]
+    pub look: LookArgs,
 }
+
+/// How the report looks: options of `run`, `merge` and `report`.
+#[derive(Debug, Clone, Copy, Default, clap::Args)]
+pub struct LookArgs {
+    /// Also draw every supervised cell's learning and Kaplan–Meier curves against its baseline.
+    #[arg(long)]
+    pub per_cell_figures: bool,
+    /// A quick draft: 1 000 bootstrap resamples instead of the spec's, marked DRAFT in the
+    /// report; `srl-sweep report DIR` without it writes the final one.
+    #[arg(long)]
+    pub draft: bool,
+}
+
+impl LookArgs {
+    /// The report options these flags ask for.
+    pub fn options(&self) -> ReportOptions {
+        ReportOptions {
+            per_cell_figures: self.per_cell_figures,
+            draft_resamples: self.draft.then_some(DRAFT_RESAMPLES),
+        }
+    }
+}
+
+/// Bootstrap resamples of a `--draft` report.
+pub const DRAFT_RESAMPLES: u32 = 1_000;
 
 /// `srl-sweep report`.
 pub fn report(args: &ReportArgs) -> Result<()> {
@@ -30,7 +57,7 @@ pub fn report(args: &ReportArgs) -> Result<()> {
         )));
     }
     let _lock = dir.lock_exclusive(Duration::ZERO)?;
-    write_report(&dir, false, args.jobs, &signals)
+    write_report(&dir, false, args.jobs, &args.look.options(), &signals)
 }
 
 /// Writes the report of `dir` and says where it is (unless `quiet`); the caller holds the
@@ -40,6 +67,7 @@ pub fn write_report(
     dir: &SweepDir,
     quiet: bool,
     jobs: Option<usize>,
+    options: &ReportOptions,
     signals: &Signals,
 ) -> Result<()> {
     signals.reporting();
@@ -51,11 +79,23 @@ pub fn write_report(
         .map_err(|e| Error::Failed(format!("starting {jobs} worker threads: {e}")))?;
     pool.install(|| {
         let inputs = report::load(dir)?;
+        if !quiet {
+            let resamples = options
+                .draft_resamples
+                .unwrap_or(inputs.experiment.spec().report.bootstrap_resamples);
+            eprintln!(
+                "report: {} runs in {} cells, {resamples} bootstrap resamples{} ...",
+                inputs.runs.len(),
+                inputs.experiment.cells().len(),
+                if options.draft_resamples.is_some() { " (draft)" } else { "" }
+            );
+        }
         let model = ReportModel::build(
             &inputs.experiment,
             &inputs.runs,
             &inputs.curves,
             &inputs.impulse,
+            options,
             &signals.flags.stop,
         )
         .ok_or_else(|| {

@@ -64,6 +64,8 @@ pub struct RunArgs {
     /// writes it later).
     #[arg(long)]
     pub no_report: bool,
+    #[command(flatten)]
+    pub look: super::report::LookArgs,
 }
 
 /// The overrides of `--set`.
@@ -337,7 +339,13 @@ pub fn run(args: &RunArgs) -> Result<()> {
             );
             finalize(&dir, &experiment, &plan, collection, &m)?;
             if !args.no_report {
-                super::report::write_report(&dir, args.quiet, Some(jobs), &signals)?;
+                super::report::write_report(
+                    &dir,
+                    args.quiet,
+                    Some(jobs),
+                    &args.look.options(),
+                    &signals,
+                )?;
             }
             if !args.quiet {
                 eprintln!(

@@ -15,12 +15,99 @@ pub struct ValidateArgs {
     /// Set a spec key, e.g. --set agent.epsilon=0.2 (TOML syntax; repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
+    /// Print JSON: the cells, the run count and an estimated run time from a short
+    /// calibration (a few real runs, about a second at most).
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs a few real runs of `experiment` (replicate 0 of cells spread over the sweep, until
+/// about `budget` has passed) and returns (runs timed, mean seconds per run).
+fn calibrate(experiment: &Experiment, budget: std::time::Duration) -> (u32, f64) {
+    let never = std::sync::atomic::AtomicBool::new(false);
+    let cells = experiment.cells();
+    let started = std::time::Instant::now();
+    let mut timed = 0u32;
+    // Supervised and baseline cells alternate in the order, so stepping through them visits
+    // both kinds.
+    for (k, cell) in cells.iter().enumerate().cycle().take(cells.len() * 4) {
+        let replicate = (k / cells.len().max(1)) as u32;
+        if replicate >= experiment.base_plan().replicates(cell.id) {
+            break;
+        }
+        let id = experiment.run_id(cell, replicate);
+        if experiment.run(id, &never).is_some() {
+            timed += 1;
+        }
+        if started.elapsed() >= budget {
+            break;
+        }
+    }
+    let seconds = started.elapsed().as_secs_f64();
+    (
+        timed,
+        if timed > 0 {
+            seconds / f64::from(timed)
+        } else {
+            f64::NAN
+        },
+    )
+}
+
+fn json(args: &ValidateArgs, experiment: &Experiment) -> Result<()> {
+    let spec = experiment.spec();
+    let (timed, per_run) = calibrate(experiment, std::time::Duration::from_millis(1000));
+    let jobs = super::resolve_jobs(None)?;
+    let runs = experiment.n_runs();
+    let cpu = per_run * runs as f64;
+    let cells: Vec<serde_json::Value> = experiment
+        .cells()
+        .iter()
+        .map(|c| {
+            serde_json::json!({
+                "cell_id": c.id,
+                "epsilon": c.epsilon,
+                "alpha": c.alpha,
+                "gamma": c.gamma,
+                "supervisor_fraction": c.supervisor_fraction,
+                "waypoints": c.waypoints.clone().unwrap_or_else(|| "none".into()),
+                "advice_episodes": c.advice_episodes,
+                "boxes": c.boxes.map(|b| b.name()),
+                "role": if c.is_baseline() { "baseline" } else { "supervised" },
+            })
+        })
+        .collect();
+    let value = serde_json::json!({
+        "spec": args.spec.display().to_string(),
+        "name": spec.name,
+        "task": spec.task.name(),
+        "master_seed": spec.seed.to_string(),
+        "spec_hash": srl::spec::canonical::hash(spec),
+        "replicates": spec.replicates,
+        "episodes": spec.episodes,
+        "runs": runs,
+        "cells": cells,
+        "estimate": {
+            "calibration_runs": timed,
+            "seconds_per_run": per_run,
+            "cpu_seconds": cpu,
+            "jobs": jobs,
+            "wall_seconds": cpu / jobs as f64,
+            "note": "from replicate 0.. of the first cells, timed on this machine; early runs of a cell are not always typical of its later ones",
+        },
+    });
+    let mut text = serde_json::to_string_pretty(&value).expect("serialisable");
+    text.push('\n');
+    super::write_stdout(text.as_bytes())
 }
 
 /// `srl-sweep validate`.
 pub fn validate(args: &ValidateArgs) -> Result<()> {
     let overrides = super::run::overrides(&args.set)?;
     let experiment = Experiment::new(super::load_sweep_spec(&args.spec, &overrides)?)?;
+    if args.json {
+        return json(args, &experiment);
+    }
     let spec = experiment.spec();
     let mut out = String::new();
     let _ = writeln!(

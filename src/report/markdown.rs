@@ -10,7 +10,7 @@ use crate::spec::Task;
 
 use super::analysis::{AA_THRESHOLD, AaVerdict, MetricSummary, Pairing};
 use super::metric::{Measure, Metric};
-use super::model::{ReportModel, cell_title};
+use super::model::{Figure, Placement, ReportModel, cell_title};
 use super::text::{capitalise, fmt, fmt_p, interval, median, power};
 
 /// The text of report.md.
@@ -19,6 +19,13 @@ pub fn render(model: &ReportModel) -> String {
     let analysis = &model.analysis;
     let mut s = String::new();
     let _ = writeln!(s, "# srl report: {}\n", meta.name);
+    if meta.draft {
+        let _ = writeln!(
+            s,
+            "**DRAFT**: {} bootstrap resamples instead of the spec's; the intervals' last digits are not stable. `srl-sweep report DIR` writes the final report.\n",
+            meta.bootstrap.resamples
+        );
+    }
     let _ = writeln!(s, "## What was run\n");
     match &model.sequential {
         None => {
@@ -151,6 +158,17 @@ pub fn render(model: &ReportModel) -> String {
     }
     sequential_table(&mut s, model);
     paper_table(&mut s, model);
+    let headline: Vec<&Figure> = model
+        .figures
+        .iter()
+        .filter(|f| f.placement == Placement::Findings)
+        .collect();
+    if !headline.is_empty() {
+        let _ = writeln!(s, "\n### Across the swept axes\n");
+        for f in headline {
+            figure(&mut s, f);
+        }
+    }
     let _ = writeln!(s, "\n## Cells\n");
     for m in 0..analysis.metrics.len() {
         summary_table(&mut s, model, m);
@@ -225,15 +243,24 @@ pub fn render(model: &ReportModel) -> String {
         s.push_str(&markdown_table(&header, &rows));
     }
     let _ = writeln!(s, "\n## Figures\n");
-    for f in &model.figures {
-        let _ = writeln!(
-            s,
-            "![{}](figures/{})\n\n*{}*\n",
-            f.caption, f.file, f.caption
-        );
+    for f in model
+        .figures
+        .iter()
+        .filter(|f| f.placement == Placement::Figures)
+    {
+        figure(&mut s, f);
     }
     methods(&mut s);
     s
+}
+
+/// A figure, its caption below it.
+fn figure(s: &mut String, f: &Figure) {
+    let _ = writeln!(
+        s,
+        "![{}](figures/{})\n\n*{}*\n",
+        f.caption, f.file, f.caption
+    );
 }
 
 /// "0.003 (0.997)": the correlation of paired runs and the paired over unpaired variance.

@@ -1,12 +1,14 @@
 //! Reports: a [`ReportModel`] computed once from a sweep's spec, runs and curves, and renderers
-//! that only format it — Markdown ([`markdown`]), CSV ([`tables`]), JSON ([`json`]) and SVG
-//! ([`svg`]) — in the manner of criterion's report and hyperfine's exporters.
+//! that only format it — Markdown ([`markdown`]), HTML ([`html`], from the Markdown), CSV
+//! ([`tables`]), JSON ([`json`]) and SVG ([`svg`]) — in the manner of criterion's report and hyperfine's exporters.
 //!
 //! `srl-sweep report DIR` rebuilds every file from `spec.toml`, `runs.csv` and `curves.csv`
 //! alone, so merged shards and old sweeps get reports too.
 
 pub mod analysis;
+pub mod between;
 pub mod data;
+pub mod html;
 pub mod interval;
 pub mod json;
 pub mod markdown;
@@ -19,7 +21,7 @@ pub mod text;
 pub mod values;
 
 pub use metric::{Measure, Metric};
-pub use model::ReportModel;
+pub use model::{ReportModel, ReportOptions};
 
 use crate::error::{Error, Result};
 use crate::files::write_atomic;
@@ -79,9 +81,11 @@ pub fn write(dir: &SweepDir, model: &ReportModel) -> Result<()> {
         dir.own(name)?;
         write_atomic(&dir.file(name), bytes)
     };
+    let mut drawn = std::collections::BTreeMap::new();
     for figure in &model.figures {
         let svg = svg::svg(&figure.chart)?;
         write(&format!("figures/{}", figure.file), svg.as_bytes())?;
+        drawn.insert(figure.file.clone(), svg);
     }
     write("summary.csv", &tables::summary_csv(model)?)?;
     write("summary_long.csv", &tables::summary_long_csv(model)?)?;
@@ -89,5 +93,8 @@ pub fn write(dir: &SweepDir, model: &ReportModel) -> Result<()> {
     let mut json = serde_json::to_string_pretty(&json::render(model)).expect("serialisable");
     json.push('\n');
     write("report.json", json.as_bytes())?;
-    write("report.md", markdown::render(model).as_bytes())
+    let md = markdown::render(model);
+    let title = format!("srl report: {}", model.meta.name);
+    write("report.html", html::render(&title, &md, &drawn).as_bytes())?;
+    write("report.md", md.as_bytes())
 }

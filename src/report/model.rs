@@ -43,6 +43,8 @@ pub struct Distribution {
     pub observed: Vec<f64>,
     /// Runs censored (never observed within the horizon).
     pub censored: u64,
+    /// Whether the cell is supervised (drawn in the supervised colour) or a baseline.
+    pub supervised: bool,
 }
 
 /// Where a chart's legend goes.
@@ -65,9 +67,35 @@ pub struct MapArrow {
     pub action: Action,
 }
 
+/// One series of a [`Chart::Axis`]: an estimate (centre, lower, upper) at each of the axis's
+/// values, `None` where the series has no cell there. A centre or upper end that is not finite
+/// (a median never reached) is drawn as reaching past the horizon.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AxisSeries {
+    /// Legend label.
+    pub label: String,
+    /// One point per axis value.
+    pub points: Vec<Option<(f64, f64, f64)>>,
+}
+
 /// A figure's content: what to draw, never how.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Chart {
+    /// Estimates with intervals against the values of one swept axis, one series per arm.
+    Axis {
+        /// Title.
+        title: String,
+        /// The axis's name.
+        x_name: String,
+        /// Its values, in the spec's order.
+        x_labels: Vec<String>,
+        /// y axis label.
+        y_label: String,
+        /// The series (supervised, baseline).
+        series: Vec<AxisSeries>,
+        /// The metric's horizon (the budget).
+        horizon: f64,
+    },
     /// Lines with bands (learning curves, Kaplan–Meier curves, impulse responses over seeds).
     Bands {
         /// Title.
@@ -143,11 +171,23 @@ pub enum Chart {
     },
 }
 
+/// Where a figure goes in the report: the headline figures beside the findings, the rest in
+/// the figures section.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Placement {
+    /// After the findings (the map, the figures across a swept axis).
+    Findings,
+    /// In the figures section.
+    Figures,
+}
+
 /// A figure of the report.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Figure {
     /// File name under `figures/`.
     pub file: String,
+    /// Where the report shows it.
+    pub placement: Placement,
     /// Caption.
     pub caption: String,
     /// Content.
@@ -220,6 +260,8 @@ pub struct Meta {
     pub evaluation: Option<(u32, u32)>,
     /// The cart-pole's force magnitude (N).
     pub force: f64,
+    /// A draft report (fewer resamples than the spec asks for).
+    pub draft: bool,
 }
 
 /// Everything a report shows.
@@ -254,12 +296,15 @@ impl ReportModel {
         runs: &[RunRecord],
         curves: &[CurveRow],
         impulse: &[ImpulseRow],
+        options: &ReportOptions,
         stop: &AtomicBool,
     ) -> Option<Self> {
         let spec = experiment.spec();
         let cells = experiment.cells().to_vec();
         let bootstrap = BootstrapConfig {
-            resamples: spec.report.bootstrap_resamples,
+            resamples: options
+                .draft_resamples
+                .unwrap_or(spec.report.bootstrap_resamples),
             confidence: spec.report.confidence,
             seed: spec.report.bootstrap_seed,
         };
@@ -280,6 +325,7 @@ impl ReportModel {
                 .cartpole()
                 .map(|t| (spec.cartpole_eval_every(t), spec.cartpole.eval_starts)),
             force: spec.cartpole.params.force_magnitude,
+            draft: options.draft_resamples.is_some(),
         };
         let lq = lq_results(experiment);
         let mut model = ReportModel {
@@ -294,7 +340,7 @@ impl ReportModel {
             sequential: sequential::plan(experiment, runs, &bootstrap),
         };
         model.findings = findings(&model);
-        model.figures = figures(experiment, &model, curves, impulse, runs);
+        model.figures = figures(experiment, &model, curves, impulse, runs, options);
         Some(model)
     }
 
@@ -680,97 +726,58 @@ fn figures(
     curves: &[CurveRow],
     impulse: &[ImpulseRow],
     runs: &[RunRecord],
+    options: &ReportOptions,
 ) -> Vec<Figure> {
     let cells = &model.cells;
     let analysis = &model.analysis;
     let task = model.meta.task;
     let pct = model.percent();
-    let mut figures = map_figures(experiment);
+    let mut figures = axis_figures(experiment, model, curves);
+    let across_axes = !figures.is_empty();
+    figures.extend(map_figures(experiment));
     let pairs: Vec<(usize, usize)> = analysis
         .comparisons
         .iter()
         .filter(|c| c.metric == Metric::EConv)
         .map(|c| (c.cell_id, c.baseline_id))
         .collect();
-    let optimum = match experiment.world() {
-        World::Grid { world, .. } => Some(f64::from(world.optimal_length())),
-        World::CartPole { .. } => None,
-    };
-    for &(sup, base) in &pairs {
+    // Per-cell figures when asked for, or when no axis has two supervised values to overlay.
+    let per_cell = options.per_cell_figures || !across_axes;
+    for &(sup, base) in pairs.iter().filter(|_| per_cell) {
+        let pair = [&cells[sup], &cells[base]];
         for &metric in experiment.curve_metrics() {
-            // curves.csv holds 95% t-intervals whatever the report's confidence level.
-            let y_label = format!("{} (mean, 95% band)", metric.label());
-            let series = vec![
-                curve_series(
-                    curves,
-                    &cells[sup],
-                    metric,
-                    format!("supervised: {}", short(&cells[sup])),
-                ),
-                curve_series(
-                    curves,
-                    &cells[base],
-                    metric,
-                    format!("baseline: {}", short(&cells[base])),
-                ),
-            ];
-            let title = format!("Learning curve, {} vs baseline", short(&cells[sup]));
-            let steps = metric == CurveMetric::Steps;
-            figures.push(Figure {
-                file: format!("learning_curve_{}_cell{sup}.svg", metric.name()),
-                caption: format!("{title}: {y_label}; {}", policy_of(metric, task)),
-                chart: Chart::Bands {
-                    title,
-                    x_label: "episode".into(),
-                    y_label,
-                    series,
-                    log_y: steps,
-                    references: optimum
-                        .filter(|_| steps)
-                        .map(|l| (l, format!("L* = {l} (the optimal path)")))
-                        .into_iter()
-                        .collect(),
-                },
-            });
+            figures.push(learning_curve_figure(
+                experiment,
+                model,
+                curves,
+                metric,
+                &pair,
+                format!("Learning curve, {} vs baseline", short(&cells[sup])),
+                format!("learning_curve_{}_cell{sup:03}.svg", metric.name()),
+            ));
         }
-        for (m, metric) in analysis.metrics.iter().enumerate().take(2) {
-            let series = [sup, base]
-                .map(|c| BandSeries {
-                    label: format!(
-                        "{}: {}",
-                        if c == sup { "supervised" } else { "baseline" },
-                        short(&cells[c])
-                    ),
-                    points: km_steps(&analysis.summaries[c][m].curve, analysis.horizons[m]),
-                })
-                .to_vec();
-            let title = format!(
-                "Fraction with {} by episode (Kaplan–Meier, {pct}% log-log band)",
-                metric.name()
-            );
-            figures.push(Figure {
-                file: format!("km_{}_cell{sup}.svg", metric.name()),
-                caption: format!("{title}: {} vs baseline", short(&cells[sup])),
-                chart: Chart::Bands {
-                    title,
-                    x_label: "episode".into(),
-                    y_label: "fraction of runs".into(),
-                    series,
-                    log_y: false,
-                    references: Vec::new(),
-                },
-            });
+        for m in 0..analysis.metrics.len().min(2) {
+            figures.push(km_figure(
+                model,
+                m,
+                &pair,
+                format!("{} vs baseline", short(&cells[sup])),
+                format!("km_{}_cell{sup:03}.svg", analysis.metrics[m].name()),
+                &pct,
+            ));
         }
     }
+    let labels = varying_labels(cells);
     let distribution = |m: usize, title: String, references: Vec<(f64, String)>| {
         let dists: Vec<Distribution> = cells
             .iter()
             .map(|c| {
                 let s = &analysis.summaries[c.id][m];
                 Distribution {
-                    label: c.id.to_string(),
+                    label: labels[c.id].clone(),
                     observed: s.observed_values.clone(),
                     censored: s.n - s.n_observed,
+                    supervised: !c.is_baseline(),
                 }
             })
             .collect();
@@ -789,6 +796,7 @@ fn figures(
         );
         figures.push(Figure {
             file: format!("distribution_{}.svg", metric.name()),
+            placement: Placement::Figures,
             caption: title.clone(),
             chart: distribution(m, title, Vec::new()),
         });
@@ -810,11 +818,12 @@ fn figures(
                 .collect();
             figures.push(Figure {
                 file: "distribution_catch_steps.svg".into(),
+                placement: Placement::Figures,
                 caption: format!("{title}; dashed: the LQ controllers"),
                 chart: distribution(m, title, references),
             });
         }
-        figures.extend(tolerance_figure(model));
+        figures.extend(tolerance_figure(model, &labels));
         figures.extend(entry_figure(experiment, model, runs));
     }
     figures
@@ -837,6 +846,7 @@ fn map_figures(experiment: &Experiment) -> Vec<Figure> {
     if sets.is_empty() {
         return vec![Figure {
             file: "map.svg".into(),
+            placement: Placement::Figures,
             caption: format!(
                 "The grid map: walls, S, G and one of its {} optimal paths ({} moves)",
                 map.count_shortest_paths(),
@@ -855,6 +865,7 @@ fn map_figures(experiment: &Experiment) -> Vec<Figure> {
             let set = spec.waypoint_sets.get(name)?;
             Some(Figure {
                 file: format!("map_{name}.svg"),
+                placement: Placement::Figures,
                 caption: format!(
                     "The grid map with the `{name}` waypoints (arrows: the advised action) and one of its {} optimal paths ({} moves)",
                     map.count_shortest_paths(),
@@ -877,6 +888,370 @@ fn map_figures(experiment: &Experiment) -> Vec<Figure> {
             })
         })
         .collect()
+}
+
+/// Choices that change what a report shows, never how a number is computed.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ReportOptions {
+    /// Also draw the learning curves and Kaplan–Meier curves of every supervised cell against
+    /// its baseline (`--per-cell-figures`).
+    pub per_cell_figures: bool,
+    /// A draft: this many bootstrap resamples instead of the spec's (`--draft`), said at the
+    /// top of the report.
+    pub draft_resamples: Option<u32>,
+}
+
+/// A cell's value on `axis` as the spec spells it (`none`, `default`, `all` for absent values).
+pub fn axis_text(cell: &Cell, axis: Axis) -> String {
+    match axis {
+        Axis::Waypoints => cell.waypoints.clone().unwrap_or_else(|| "none".into()),
+        Axis::Boxes => cell
+            .boxes
+            .map_or_else(|| "default".into(), |b| b.name().to_string()),
+        Axis::AdviceEpisodes => cell
+            .advice_episodes
+            .map_or_else(|| "all".into(), |k| k.to_string()),
+        numeric => cell.number(numeric).to_string(),
+    }
+}
+
+const AXES: [Axis; 7] = [
+    Axis::Epsilon,
+    Axis::Alpha,
+    Axis::Gamma,
+    Axis::SupervisorFraction,
+    Axis::AdviceEpisodes,
+    Axis::Waypoints,
+    Axis::Boxes,
+];
+
+fn axis_symbol(axis: Axis) -> &'static str {
+    match axis {
+        Axis::Epsilon => "ε",
+        Axis::Alpha => "α",
+        Axis::Gamma => "γ",
+        Axis::SupervisorFraction => "f",
+        Axis::AdviceEpisodes => "K",
+        Axis::Waypoints => "waypoints",
+        Axis::Boxes => "boxes",
+    }
+}
+
+/// Each cell's label by the parameters that vary across the sweep ("ε=0.1 f=1 paper"), so
+/// that a figure's cells read without the table of cells.
+fn varying_labels(cells: &[Cell]) -> Vec<String> {
+    let varying: Vec<Axis> = AXES
+        .into_iter()
+        .filter(|&a| {
+            let first = cells.first().map(|c| axis_text(c, a));
+            cells.iter().any(|c| Some(axis_text(c, a)) != first)
+        })
+        .collect();
+    cells
+        .iter()
+        .map(|c| {
+            let parts: Vec<String> = varying
+                .iter()
+                .filter(|&&a| {
+                    !(c.is_baseline() && matches!(a, Axis::Waypoints | Axis::AdviceEpisodes))
+                })
+                .map(|&a| match a {
+                    Axis::Waypoints | Axis::Boxes => axis_text(c, a),
+                    _ => format!("{}={}", axis_symbol(a), axis_text(c, a)),
+                })
+                .collect();
+            if parts.is_empty() {
+                format!("cell {}", c.id)
+            } else {
+                parts.join(" ")
+            }
+        })
+        .collect()
+}
+
+/// The supervised cells along one swept axis, the others held at one combination of values.
+struct AxisGroup<'a> {
+    axis: Axis,
+    /// The other parameters, as "ε=0.1 f=1", for titles.
+    held: String,
+    /// (axis value, supervised cell), in the spec's order of the axis's values.
+    cells: Vec<(String, &'a Cell)>,
+}
+
+fn axis_groups(experiment: &Experiment) -> Vec<AxisGroup<'_>> {
+    let mut groups = Vec::new();
+    for (axis, values) in experiment.spec().axes.iter() {
+        let order = values.texts();
+        if order.len() < 2 {
+            continue;
+        }
+        let mut keyed: Vec<(String, Vec<(String, &Cell)>)> = Vec::new();
+        for c in experiment.cells().iter().filter(|c| !c.is_baseline()) {
+            let held: Vec<String> = AXES
+                .into_iter()
+                .filter(|&a| {
+                    a != axis
+                        && experiment
+                            .spec()
+                            .axes
+                            .iter()
+                            .any(|(b, v)| b == a && v.len() > 1)
+                })
+                .map(|a| format!("{}={}", axis_symbol(a), axis_text(c, a)))
+                .collect();
+            let key = held.join(" ");
+            match keyed.iter_mut().find(|(k, _)| *k == key) {
+                Some((_, v)) => v.push((axis_text(c, axis), c)),
+                None => keyed.push((key, vec![(axis_text(c, axis), c)])),
+            }
+        }
+        for (held, mut members) in keyed {
+            members.sort_by_key(|(v, _)| order.iter().position(|o| o == v).unwrap_or(usize::MAX));
+            if members.len() >= 2 {
+                groups.push(AxisGroup {
+                    axis,
+                    held,
+                    cells: members,
+                });
+            }
+        }
+    }
+    groups
+}
+
+/// The headline figures: for each swept axis (the others held at each of their values), the
+/// median of each time-to-event metric against the axis's values, supervised and baseline as
+/// two series; and the Kaplan–Meier and learning curves of every value of the axis overlaid.
+fn axis_figures(experiment: &Experiment, model: &ReportModel, curves: &[CurveRow]) -> Vec<Figure> {
+    let analysis = &model.analysis;
+    let pct = model.percent();
+    let baseline_of = |cell: usize| {
+        analysis
+            .comparisons
+            .iter()
+            .find(|c| c.cell_id == cell)
+            .map(|c| c.baseline_id)
+    };
+    let groups = axis_groups(experiment);
+    let mut figures = Vec::new();
+    for (g, group) in groups.iter().enumerate() {
+        let axis = group.axis;
+        let suffix = if groups.iter().filter(|h| h.axis == axis).count() > 1 {
+            format!("_{g:02}")
+        } else {
+            String::new()
+        };
+        let held = if group.held.is_empty() {
+            String::new()
+        } else {
+            format!(" ({})", group.held)
+        };
+        let x_labels: Vec<String> = group.cells.iter().map(|(v, _)| v.clone()).collect();
+        for (m, metric) in analysis.metrics.iter().enumerate().take(2) {
+            let point = |cell: Option<usize>| {
+                cell.map(|c| {
+                    let i = &analysis.summaries[c][m].km_median;
+                    (i.value, i.lo, i.hi)
+                })
+            };
+            let series = vec![
+                AxisSeries {
+                    label: "supervised".into(),
+                    points: group.cells.iter().map(|(_, c)| point(Some(c.id))).collect(),
+                },
+                AxisSeries {
+                    label: "baseline (f = 0, its pair)".into(),
+                    points: group
+                        .cells
+                        .iter()
+                        .map(|(_, c)| point(baseline_of(c.id)))
+                        .collect(),
+                },
+            ];
+            let title = format!("Median {} by {}{held}", metric.name(), axis_symbol(axis));
+            figures.push(Figure {
+                file: format!("by_{}_{}{suffix}.svg", axis.name(), metric.name()),
+                placement: Placement::Findings,
+                caption: format!(
+                    "{title}: Kaplan–Meier median with its {pct}% interval (Brookmeyer–Crowley), supervised against its baseline; a bar reaching the top is an interval open above (the median may lie past the budget); greedy policy"
+                ),
+                chart: Chart::Axis {
+                    title,
+                    x_name: axis.name().into(),
+                    x_labels: x_labels.clone(),
+                    y_label: format!("{} ({})", metric.name(), metric.unit()),
+                    series,
+                    horizon: analysis.horizons[m],
+                },
+            });
+        }
+        let members: Vec<&Cell> = group.cells.iter().map(|(_, c)| *c).collect();
+        let mut overlaid = members.clone();
+        let baselines: Vec<usize> = members.iter().filter_map(|c| baseline_of(c.id)).collect();
+        let shared = baselines
+            .first()
+            .filter(|&&b| baselines.iter().all(|&x| x == b));
+        if let Some(&b) = shared {
+            overlaid.push(&model.cells[b]);
+        }
+        let m = 0;
+        figures.push(km_figure(
+            model,
+            m,
+            &overlaid,
+            format!("every {}{held}", axis_symbol(axis)),
+            format!(
+                "km_{}_by_{}{suffix}.svg",
+                analysis.metrics[m].name(),
+                axis.name()
+            ),
+            &pct,
+        ));
+        for &metric in experiment.curve_metrics() {
+            figures.push(learning_curve_figure(
+                experiment,
+                model,
+                curves,
+                metric,
+                &overlaid,
+                format!("Learning curves by {}{held}", axis_symbol(axis)),
+                format!(
+                    "learning_curve_{}_by_{}{suffix}.svg",
+                    metric.name(),
+                    axis.name()
+                ),
+            ));
+        }
+    }
+    figures
+}
+
+/// A series's legend label: "supervised: …" or "baseline: …" and the cell's parameters.
+fn arm_label(cell: &Cell) -> String {
+    format!(
+        "{}: {}",
+        if cell.is_baseline() {
+            "baseline"
+        } else {
+            "supervised"
+        },
+        short(cell)
+    )
+}
+
+/// The last episode worth showing for `cells`: a little past the largest value observed of
+/// the headline metric, at most the budget.
+fn x_clip(model: &ReportModel, m: usize, cells: &[&Cell]) -> f64 {
+    let horizon = model.analysis.horizons[m];
+    let last = cells
+        .iter()
+        .filter_map(|c| {
+            model.analysis.summaries[c.id][m]
+                .observed_values
+                .last()
+                .copied()
+        })
+        .fold(0.0_f64, f64::max);
+    let censored = cells.iter().any(|c| {
+        let s = &model.analysis.summaries[c.id][m];
+        s.n_observed < s.n
+    });
+    if last <= 0.0 || censored {
+        return horizon;
+    }
+    (last * 1.15).ceil().min(horizon)
+}
+
+fn learning_curve_figure(
+    experiment: &Experiment,
+    model: &ReportModel,
+    curves: &[CurveRow],
+    metric: CurveMetric,
+    cells: &[&Cell],
+    title: String,
+    file: String,
+) -> Figure {
+    let task = model.meta.task;
+    // curves.csv holds 95% t-intervals whatever the report's confidence level.
+    let y_label = format!("{} (mean, 95% band)", metric.label());
+    let clip = if task == Task::Gridworld {
+        x_clip(model, 0, cells)
+    } else {
+        f64::INFINITY
+    };
+    let series = cells
+        .iter()
+        .map(|c| {
+            let mut s = curve_series(curves, c, metric, arm_label(c));
+            s.points.retain(|p| p.0 <= clip);
+            s
+        })
+        .collect();
+    let steps = metric == CurveMetric::Steps;
+    let optimum = match experiment.world() {
+        World::Grid { world, .. } => Some(f64::from(world.optimal_length())),
+        World::CartPole { .. } => None,
+    };
+    Figure {
+        file,
+        placement: Placement::Figures,
+        caption: format!("{title}: {y_label}; {}", policy_of(metric, task)),
+        chart: Chart::Bands {
+            title,
+            x_label: "episode".into(),
+            y_label,
+            series,
+            log_y: steps,
+            references: optimum
+                .filter(|_| steps)
+                .map(|l| (l, format!("L* = {l} (the optimal path)")))
+                .into_iter()
+                .collect(),
+        },
+    }
+}
+
+fn km_figure(
+    model: &ReportModel,
+    m: usize,
+    cells: &[&Cell],
+    what: String,
+    file: String,
+    pct: &str,
+) -> Figure {
+    let analysis = &model.analysis;
+    let clip = x_clip(model, m, cells);
+    let series = cells
+        .iter()
+        .map(|c| {
+            let mut points = km_steps(&analysis.summaries[c.id][m].curve, analysis.horizons[m]);
+            if let Some(last) = points.iter().rev().find(|p| p.0 <= clip).copied() {
+                points.retain(|p| p.0 <= clip);
+                points.push((clip, last.1, last.2, last.3));
+            }
+            BandSeries {
+                label: arm_label(c),
+                points,
+            }
+        })
+        .collect();
+    let title = format!(
+        "Fraction with {} by episode (Kaplan–Meier, {pct}% log-log band)",
+        analysis.metrics[m].name()
+    );
+    Figure {
+        file,
+        placement: Placement::Figures,
+        caption: format!("{title}: {what}"),
+        chart: Chart::Bands {
+            title,
+            x_label: "episode".into(),
+            y_label: "fraction of runs".into(),
+            series,
+            log_y: false,
+            references: Vec::new(),
+        },
+    }
 }
 
 fn heat_map(experiment: &Experiment, analysis: &Analysis) -> Option<Figure> {
@@ -919,6 +1294,7 @@ fn heat_map(experiment: &Experiment, analysis: &Analysis) -> Option<Figure> {
     );
     Some(Figure {
         file: "heatmap_e_conv.svg".into(),
+        placement: Placement::Figures,
         caption: title.clone(),
         chart: Chart::HeatMap {
             title,
@@ -993,6 +1369,7 @@ fn impulse_figures(model: &ReportModel, impulse: &[ImpulseRow]) -> Vec<Figure> {
     vec![
         Figure {
             file: "impulse_theta.svg".into(),
+            placement: Placement::Figures,
             caption: format!(
                 "Response to a 75°/s impulse: pole angle over seeds (paper Fig. 8); {caption}"
             ),
@@ -1007,6 +1384,7 @@ fn impulse_figures(model: &ReportModel, impulse: &[ImpulseRow]) -> Vec<Figure> {
         },
         Figure {
             file: "impulse_x.svg".into(),
+            placement: Placement::Figures,
             caption: format!("Response to a 75°/s impulse: cart position over seeds; {caption}"),
             chart: Chart::Bands {
                 title: "Response to a 75°/s impulse: cart position".into(),
@@ -1021,7 +1399,7 @@ fn impulse_figures(model: &ReportModel, impulse: &[ImpulseRow]) -> Vec<Figure> {
 }
 
 /// The impulse tolerance toward +θ and −θ of every cell's policies, against the LQ's.
-fn tolerance_figure(model: &ReportModel) -> Vec<Figure> {
+fn tolerance_figure(model: &ReportModel, labels: &[String]) -> Vec<Figure> {
     let analysis = &model.analysis;
     let mut out = Vec::new();
     for measure in [Measure::TolerancePos, Measure::ToleranceNeg] {
@@ -1032,9 +1410,10 @@ fn tolerance_figure(model: &ReportModel) -> Vec<Figure> {
             .cells
             .iter()
             .map(|c| Distribution {
-                label: c.id.to_string(),
+                label: labels[c.id].clone(),
                 observed: analysis.value_summaries[c.id][m].values.clone(),
                 censored: 0,
+                supervised: !c.is_baseline(),
             })
             .collect();
         let references = model
@@ -1051,6 +1430,7 @@ fn tolerance_figure(model: &ReportModel) -> Vec<Figure> {
         let title = format!("{} per cell (greedy policies)", capital(measure.label()));
         out.push(Figure {
             file: format!("distribution_{}.svg", measure.name()),
+            placement: Placement::Figures,
             caption: format!("{title}; dashed: the LQ controllers"),
             chart: Chart::Distribution {
                 title,
@@ -1118,6 +1498,7 @@ fn entry_figure(
     let f = model.meta.force;
     Some(Figure {
         file: "entry_command.svg".into(),
+        placement: Placement::Figures,
         caption: format!(
             "The LQ command at entry into U after a learned swing-up (paper Fig. 9): hybrid policy, the learned greedy policy outside U and the unclamped LQ inside; dashed: the ±{f} N the learner may use"
         ),

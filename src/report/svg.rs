@@ -7,7 +7,7 @@ use plotters::prelude::*;
 
 use crate::error::{Error, Result};
 
-use super::model::{BandSeries, Chart, Distribution, LegendPlace, MapArrow};
+use super::model::{AxisSeries, BandSeries, Chart, Distribution, LegendPlace, MapArrow};
 
 /// The palette (Tableau 10), in series order.
 pub const PALETTE: [RGBColor; 8] = [
@@ -69,6 +69,14 @@ fn render(draw: impl FnOnce(&DrawingArea<SVGBackend<'_>, Shift>) -> Result<()>) 
 /// The SVG text of `chart`.
 pub fn svg(chart: &Chart) -> Result<String> {
     match chart {
+        Chart::Axis {
+            title,
+            x_name,
+            x_labels,
+            y_label,
+            series,
+            horizon,
+        } => axis_chart(title, (x_name, x_labels), y_label, series, *horizon),
         Chart::Bands {
             title,
             x_label,
@@ -203,6 +211,36 @@ macro_rules! draw_bands {
     };
 }
 
+/// Whether the data reach the upper right of the plot (the right 45%, top 40%), where the
+/// legend would cover them.
+fn crowded_upper_right(
+    series: &[BandSeries],
+    x0: f64,
+    x1: f64,
+    y0: f64,
+    y1: f64,
+    scale: impl Fn(f64) -> f64,
+) -> bool {
+    let (xs, ys) = (x0 + 0.55 * (x1 - x0), y0 + 0.6 * (y1 - y0));
+    series.iter().any(|s| {
+        s.points.iter().any(|p| {
+            p.0 >= xs
+                && [p.1, p.3]
+                    .iter()
+                    .any(|v| v.is_finite() && *v > 0.0 && scale(*v) >= ys)
+        })
+    })
+}
+
+/// The legend's corner: upper right unless the data are there.
+fn legend_corner(crowded: bool) -> SeriesLabelPosition {
+    if crowded {
+        SeriesLabelPosition::LowerRight
+    } else {
+        SeriesLabelPosition::UpperRight
+    }
+}
+
 /// Lines with bands, e.g. learning curves (paper Fig. 3/4, 6/7), on a linear or a logarithmic
 /// y axis, with dashed reference lines (L*, a band).
 fn band_chart(
@@ -236,20 +274,33 @@ fn band_chart(
                 .fold(f64::INFINITY, f64::min);
             let lo = if lo.is_finite() { lo * 0.8 } else { 1.0 };
             let hi = (y1.max(lo * 10.0)) * 1.25;
+            let mut keys = Vec::new();
+            let mut decade = 10f64.powf(lo.log10().floor());
+            while decade <= hi {
+                keys.extend(
+                    [1.0, 2.0, 5.0]
+                        .map(|k| k * decade)
+                        .into_iter()
+                        .filter(|v| (lo..=hi).contains(v)),
+                );
+                decade *= 10.0;
+            }
             let mut chart = builder()
-                .build_cartesian_2d(x0..x1, (lo..hi).log_scale())
+                .build_cartesian_2d(x0..x1, (lo..hi).log_scale().with_key_points(keys))
                 .map_err(fail("the chart"))?;
             chart
                 .configure_mesh()
                 .x_desc(x_label)
                 .y_desc(format!("{y_label} (log scale)"))
                 .label_style((FONT, 14))
+                .y_labels(24)
                 .x_label_formatter(&|x| tick(*x))
                 .y_label_formatter(&|y| tick(*y))
                 .draw()
                 .map_err(fail("the axes"))?;
             draw_bands!(chart, series, references, x0, x1, true);
-            draw_legend!(chart, SeriesLabelPosition::UpperRight, 14);
+            let high = crowded_upper_right(series, x0, x1, lo.ln(), hi.ln(), f64::ln);
+            draw_legend!(chart, legend_corner(high), 14);
         } else {
             let mut chart = builder()
                 .build_cartesian_2d(x0..x1, y0..y1)
@@ -265,8 +316,154 @@ fn band_chart(
                 .draw()
                 .map_err(fail("the axes"))?;
             draw_bands!(chart, series, references, x0, x1, false);
-            draw_legend!(chart, SeriesLabelPosition::UpperRight, 14);
+            let high = crowded_upper_right(series, x0, x1, y0, y1, |y| y);
+            draw_legend!(chart, legend_corner(high), 14);
         }
+        Ok(())
+    })
+}
+
+/// Estimates with intervals against an axis's values: one marker and error bar per series and
+/// value, series side by side, joined by a thin line; an interval open above (a median that
+/// may lie past the budget) reaches the top as a dashed bar, an estimate never reached is an
+/// open marker at the horizon. The legend sits in the headroom above the data.
+fn axis_chart(
+    title: &str,
+    (x_name, x_labels): (&str, &[String]),
+    y_label: &str,
+    series: &[AxisSeries],
+    horizon: f64,
+) -> Result<String> {
+    render(|root| {
+        let n = x_labels.len().max(1);
+        let finite = series
+            .iter()
+            .flat_map(|s| s.points.iter().flatten())
+            .flat_map(|&(c, lo, hi)| [c, lo, hi])
+            .filter(|v| v.is_finite());
+        let (mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY);
+        for v in finite {
+            y0 = y0.min(v);
+            y1 = y1.max(v);
+        }
+        let open = series
+            .iter()
+            .flat_map(|s| s.points.iter().flatten())
+            .any(|&(c, _, hi)| !c.is_finite() || !hi.is_finite());
+        if open || !y1.is_finite() {
+            y1 = horizon;
+        }
+        if !y0.is_finite() {
+            y0 = 0.0;
+        }
+        let span = (y1 - y0).max(1.0);
+        let (bottom, top) = ((y0 - 0.08 * span).max(0.0), y1 + 0.3 * span);
+        let mut chart = ChartBuilder::on(root)
+            .caption(title, (FONT, 22))
+            .margin(16)
+            .x_label_area_size(48)
+            .y_label_area_size(70)
+            .build_cartesian_2d(-0.5..(n as f64 - 0.5), bottom..top)
+            .map_err(fail("the chart"))?;
+        chart
+            .configure_mesh()
+            .disable_x_mesh()
+            .x_desc(x_name)
+            .y_desc(y_label)
+            .label_style((FONT, 14))
+            .x_labels(n)
+            .x_label_formatter(&|x| {
+                let i = x.round();
+                if (x - i).abs() < 1e-6 && i >= 0.0 {
+                    x_labels.get(i as usize).cloned().unwrap_or_default()
+                } else {
+                    String::new()
+                }
+            })
+            .y_label_formatter(&|y| tick(*y))
+            .draw()
+            .map_err(fail("the axes"))?;
+        if open {
+            let grey = RGBColor(90, 90, 90);
+            chart
+                .draw_series(DashedLineSeries::new(
+                    vec![(-0.5, horizon), (n as f64 - 0.5, horizon)],
+                    6,
+                    4,
+                    grey.stroke_width(1),
+                ))
+                .map_err(fail("the horizon"))?
+                .label(format!("budget ({})", tick(horizon)))
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 24, y)], grey.stroke_width(1))
+                });
+        }
+        let k = series.len().max(1) as f64;
+        for (i, s) in series.iter().enumerate() {
+            let color = PALETTE[i % PALETTE.len()];
+            let offset = (i as f64 - (k - 1.0) / 2.0) * 0.12;
+            let at = |j: usize| j as f64 + offset;
+            let line: Vec<(f64, f64)> = s
+                .points
+                .iter()
+                .enumerate()
+                .filter_map(|(j, p)| {
+                    p.map(|(c, _, _)| (at(j), if c.is_finite() { c } else { horizon }))
+                })
+                .collect();
+            chart
+                .draw_series(LineSeries::new(line, color.mix(0.6).stroke_width(1)))
+                .map_err(fail("a line"))?;
+            for (j, p) in s.points.iter().enumerate() {
+                let Some((c, lo, hi)) = *p else { continue };
+                let x = at(j);
+                let lo = if lo.is_finite() { lo } else { c };
+                if hi.is_finite() {
+                    chart
+                        .draw_series(std::iter::once(PathElement::new(
+                            vec![(x, lo), (x, hi)],
+                            color.stroke_width(2),
+                        )))
+                        .map_err(fail("an interval"))?;
+                    for y in [lo, hi] {
+                        chart
+                            .draw_series(std::iter::once(PathElement::new(
+                                vec![(x - 0.04, y), (x + 0.04, y)],
+                                color.stroke_width(2),
+                            )))
+                            .map_err(fail("an interval"))?;
+                    }
+                } else if lo.is_finite() {
+                    chart
+                        .draw_series(DashedLineSeries::new(
+                            vec![(x, lo), (x, horizon)],
+                            4,
+                            3,
+                            color.stroke_width(2),
+                        ))
+                        .map_err(fail("an open interval"))?;
+                }
+                let style = if c.is_finite() {
+                    color.filled()
+                } else {
+                    color.stroke_width(2)
+                };
+                let y = if c.is_finite() { c } else { horizon };
+                chart
+                    .draw_series(std::iter::once(Circle::new((x, y), 5, style)))
+                    .map_err(fail("a marker"))?;
+            }
+            chart
+                .draw_series(std::iter::once(Circle::new(
+                    (-10.0, -10.0),
+                    0,
+                    color.filled(),
+                )))
+                .map_err(fail("the legend"))?
+                .label(s.label.clone())
+                .legend(move |(x, y)| Circle::new((x + 12, y), 5, color.filled()));
+        }
+        draw_legend!(chart, SeriesLabelPosition::UpperLeft, 14);
         Ok(())
     })
 }
@@ -293,9 +490,9 @@ fn distribution_chart(
         chart
             .configure_mesh()
             .disable_x_mesh()
-            .x_desc("cell (see the table of cells in report.md)")
+            .x_desc("cell (blue: supervised, orange: baseline)")
             .y_desc(y_label)
-            .label_style((FONT, 13))
+            .label_style((FONT, if n > 8 { 10 } else { 13 }))
             .y_label_formatter(&|y| tick(*y))
             .x_labels(n)
             .x_label_formatter(&|v| match v {
@@ -307,7 +504,7 @@ fn distribution_chart(
             .draw()
             .map_err(fail("the axes"))?;
         for (i, c) in cells.iter().enumerate() {
-            let color = PALETTE[i % PALETTE.len()];
+            let color = PALETTE[usize::from(!c.supervised)];
             let total = c.observed.len() as u64 + c.censored;
             let note = format!("{}/{} cens.", c.censored, total);
             chart
@@ -362,7 +559,7 @@ fn distribution_chart(
                 .map_err(fail("whiskers"))?;
         }
         for (i, (y, label)) in references.iter().enumerate() {
-            let color = PALETTE[(cells.len() + i) % PALETTE.len()];
+            let color = PALETTE[(2 + i) % PALETTE.len()];
             chart
                 .draw_series(DashedLineSeries::new(
                     vec![
