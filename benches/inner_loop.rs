@@ -82,7 +82,7 @@ fn gridworld(c: &mut Criterion) {
     group.finish();
 }
 
-/// Whole trainings of the SPEC grid experiment (150 episodes, the greedy evaluation after each),
+/// Whole trainings of the reference grid experiment (150 episodes, the greedy evaluation after each),
 /// with and without the exact evaluation shortcuts: time per training.
 fn gridworld_training(c: &mut Criterion) {
     let map = GridMap::paper();

@@ -1,13 +1,13 @@
-"""The SPEC grid experiment in numba: what a user of srl would otherwise write.
+"""The reference grid experiment in numba: what a user of srl would otherwise write.
 
-Written from SPEC.md §1-§2, not from srl's code: the paper map, tabular Q-learning (alpha 1,
+Written from docs/method.md §1-§2, not from srl's code: the paper map, tabular Q-learning (alpha 1,
 gamma 0.95, epsilon 0.1, Q = 0), -1 per move, -100 for bumping, ties broken at random in training
 and by lowest index in evaluation; the `paper` waypoints at f = 1 with the advice-consistent
 bootstrap, against plain Q-learning; 150 episodes, the greedy evaluation after every episode,
 E_find = first optimal evaluation, E_conv = first episode from which every evaluation is optimal.
 
 Run by scripts/bench-numba.sh:  python benches/numba_grid.py SEEDS PROCESSES
-Prints the wall time and the mean E_find / E_conv of each arm (SPEC's 1 000-seed reference: E_find
+Prints the wall time and the mean E_find / E_conv of each arm (the 1 000-seed reference of tests/fixtures: E_find
 18.9 vs 31.1, E_conv 26.4 vs 44.2).
 """
 import sys

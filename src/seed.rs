@@ -1,4 +1,4 @@
-//! The reproducibility contract (SPEC §5).
+//! The reproducibility contract (docs/method.md §5).
 //!
 //! Every generator of a run is seeded from a value *derived* (never summed) from the master seed,
 //! the replicate index and a stream identifier; the supervisor stream also mixes in a stable key of

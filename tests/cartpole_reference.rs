@@ -111,7 +111,7 @@ fn clamped_lq_impulse_trajectory_and_recovery_match_reference() {
 
 #[test]
 fn lq_variants_recover_as_spec_reference_says() {
-    // SPEC §3 reference: unclamped 69 (2°) and 46 (5°); nearest-action never (2°) and 122 (5°).
+    // docs/method.md §3 reference: unclamped 69 (2°) and 46 (5°); nearest-action never (2°) and 122 (5°).
     let params = CartPoleParams::default();
     let controller = lq();
     let unclamped = run_recovery(
@@ -199,7 +199,7 @@ fn lq_design_matches_scipy_to_relative_1e_8() {
         rel_close(g.0, w.0, "eigenvalue re");
         rel_close(g.1, w.1, "eigenvalue im");
     }
-    // SPEC's printed K, to its 10 decimals.
+    // The printed reference K, to its 10 decimals.
     let spec_k = [-4.2226090391, -8.3387258061, -69.9610690750, -16.6062803943];
     for (i, want) in spec_k.iter().enumerate() {
         assert!((d.k[i] - want).abs() < 1e-9);

@@ -75,7 +75,7 @@ fn lq_text_prints_the_gain() {
         .split(',')
         .map(|v| v.trim().parse().unwrap())
         .collect();
-    // SPEC §3 reference, to its printed 10 decimals.
+    // docs/method.md §3 reference, to its printed 10 decimals.
     let spec_k = [-4.2226090391, -8.3387258061, -69.9610690750, -16.6062803943];
     for i in 0..4 {
         assert!((k[i] - spec_k[i]).abs() <= 2e-10, "K[{i}] = {}", k[i]);

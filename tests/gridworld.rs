@@ -1,4 +1,4 @@
-//! Grid-world behaviour against SPEC.md's independent facts (reference values computed outside
+//! Grid-world behaviour against docs/method.md's independent facts (reference values computed outside
 //! this project).
 
 use srl::agent::AgentParams;
@@ -42,7 +42,7 @@ fn paper_map_optimum_is_22_moves() {
     assert_eq!(world.optimal_length(), 22);
 }
 
-/// SPEC §4 reference (1000 seeds, α = 1, ε = 0.1, f = 1, budget 150): E_find mean 31.1 (median
+/// docs/method.md §4 reference (1000 seeds, α = 1, ε = 0.1, f = 1, budget 150): E_find mean 31.1 (median
 /// 31) unsupervised, 18.9 (median 19) with the paper waypoints. Over 200 seeds our mean must lie
 /// within 3 standard errors of the reference mean, and our median within ±2 episodes.
 #[test]
@@ -79,7 +79,7 @@ fn e_find_over_200_seeds_lands_within_the_reference_spread() {
     }
 }
 
-/// SPEC §2: with a plain max bootstrap and f = 1, the untried actions of a waypoint keep Q = 0 and
+/// docs/method.md §1: with a plain max bootstrap and f = 1, the untried actions of a waypoint keep Q = 0 and
 /// the agent circles; none of 10 000 reference runs converged within 200 episodes. The
 /// advice-consistent bootstrap converges.
 #[test]

@@ -233,7 +233,7 @@ fn cartpole_reports_have_the_impulse_figures() {
         .find(|l| l.starts_with("| LQ clamped to ±10 N | 250 (\"limited\" LQ) |"))
         .unwrap_or_else(|| panic!("no clamped LQ row in {md}"));
     assert!(clamped.ends_with("| 73 | 52 |"), "{clamped}");
-    // Its battery: SPEC §3 measures a tolerance of 110°/s for the clamped LQ.
+    // Its battery: docs/method.md §3 measures a tolerance of 110°/s for the clamped LQ.
     let battery = md
         .lines()
         .rfind(|l| l.starts_with("| LQ clamped to ±10 N |"))

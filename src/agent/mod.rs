@@ -1,4 +1,4 @@
-//! Tabular Q-learning (SPEC §2): a flat Q-table, ε-greedy choice and the update rule.
+//! Tabular Q-learning (docs/method.md §1): a flat Q-table, ε-greedy choice and the update rule.
 
 use rand::{Rng, RngExt};
 

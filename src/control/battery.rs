@@ -1,8 +1,8 @@
-//! The final battery (SPEC §4): the same tests for any controller — a learned greedy policy or
+//! The final battery (docs/method.md §4): the same tests for any controller — a learned greedy policy or
 //! an LQ variant — so they compare on equal terms.
 //!
 //! * balance from 50 starts with θ evenly spaced over ±5°, steps survived of 2 000 (median);
-//! * the 75°/s impulse test of SPEC §3 (failure, catch time, recovery at 2° and 5°);
+//! * the 75°/s impulse test of docs/method.md §3 (failure, catch time, recovery at 2° and 5°);
 //! * impulse tolerance at both signs: the largest θ̇₀ on 5, 10, … 300 °/s such that the
 //!   controller survives 500 steps from (0, 0, 0, θ̇₀) and from every smaller impulse on the grid;
 //! * swing-up from hanging: steps in U (|θ| ≤ 15°) of 1 000.

@@ -1,4 +1,4 @@
-//! Discrete LQ design for the cart-pole about upright (SPEC §3).
+//! Discrete LQ design for the cart-pole about upright (docs/method.md §3).
 //!
 //! Linearise about θ = 0 (the Coulomb term dropped, pole friction kept), discretise with
 //! A_d = I + A·dt and B_d = B·dt, solve the discrete algebraic Riccati equation by plain

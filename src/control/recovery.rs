@@ -1,4 +1,4 @@
-//! Perturbation recovery (paper Fig. 8, SPEC §3).
+//! Perturbation recovery (paper Fig. 8, docs/method.md §3).
 //!
 //! From (0, 0, 0, +75°/s) a controller runs for 500 steps. It fails if the cart leaves the track
 //! or |θ| exceeds 15° at any step. Recovery steps is the smallest n with |θ_k| ≤ band for every

@@ -1,4 +1,4 @@
-//! The "boxes" discretisation of the cart-pole state (SPEC §3).
+//! The "boxes" discretisation of the cart-pole state (docs/method.md §3).
 //!
 //! One agent, one table: the balancing boxes (|θ| ≤ 15°) come first, then the swing-up boxes.
 //! Edges are left-closed: the bin index of a value is the number of edges ≤ value, so values past
@@ -39,11 +39,11 @@ pub struct SwingUpEdges {
 /// The named box layouts a spec can choose (`[cartpole] boxes`, or the `boxes` axis).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, PartialOrd, Ord, Hash)]
 pub enum BoxesPreset {
-    /// The paper's 270 balancing boxes (SPEC §3).
+    /// The paper's 270 balancing boxes (docs/method.md §3).
     #[default]
     Default,
     /// Finer balancing boxes (630): the 75°/s impulse and a fast swing-through, and a cart at
-    /// 0.6 m/s and one at 1.35 m/s, fall in different boxes (SPEC §3, "Finer boxes").
+    /// 0.6 m/s and one at 1.35 m/s, fall in different boxes (docs/method.md §3, "Finer boxes").
     Fine,
 }
 crate::named!(BoxesPreset, "box layout", { Default => "default", Fine => "fine" });

@@ -1,4 +1,4 @@
-//! The nonlinear cart-pole with friction (paper §4.2, SPEC §3).
+//! The nonlinear cart-pole with friction (paper §4.2, docs/method.md §3).
 //!
 //! The paper's printed equation has four typos; this is Florian's (2007) corrected model, with
 //! Barto, Sutton & Anderson's (1983) friction kept as an option. θ is measured from upright,
@@ -171,7 +171,7 @@ impl CartPoleParams {
         }
     }
 
-    /// Florian's corrected equations, in SPEC §3's order of operations.
+    /// Florian's corrected equations, in docs/method.md §3's order of operations.
     #[inline]
     fn florian(&self, s: &CartPoleState, force: f64, sin: f64, cos: f64) -> (f64, f64) {
         let total_mass = self.cart_mass + self.pole_mass;

@@ -1,4 +1,4 @@
-//! The grid world of paper §4.1 (SPEC §1).
+//! The grid world of paper §4.1 (docs/method.md §2).
 //!
 //! Cells are free or obstacle; outside the map is wall. A move into a free cell costs −1 and the
 //! agent moves; a move into an obstacle or off the map costs −100 and the agent stays; entering
@@ -81,7 +81,7 @@ pub struct GridMap {
     goal: (usize, usize),
 }
 
-/// The built-in `paper` layout (SPEC §1): 72 free cells, a 22-move optimum, 19 optimal paths.
+/// The built-in `paper` layout (docs/method.md §2): 72 free cells, a 22-move optimum, 19 optimal paths.
 pub const PAPER_MAP: &str = "\
 .........G
 ......##..

@@ -33,7 +33,7 @@ const C6: f64 = f64::from_bits(0xBDA8_FAE9_BE88_38D4);
 ///
 /// Beyond |x| ≈ 8·10⁵ the two-part reduction loses accuracy; the cart-pole never gets there
 /// (its angle grows by at most a few hundred radians per episode), and the integrator keeps
-/// working with the unwrapped angle as SPEC §3 requires.
+/// working with the unwrapped angle as docs/method.md §3 requires.
 #[inline]
 pub fn sin_cos(x: f64) -> (f64, f64) {
     let n = round_half_away(x * TWO_OVER_PI);

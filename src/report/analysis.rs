@@ -1,5 +1,5 @@
 //! The numbers of a report: per-cell summaries of each time-to-event metric, supervised-vs-
-//! baseline comparisons of independent samples, and the A/A check (SPEC §6).
+//! baseline comparisons of independent samples, and the A/A check (docs/method.md §6).
 //!
 //! Every bootstrap draws from a generator keyed by the recorded seed and a stable name of the
 //! estimate, and the jobs are reduced in a fixed order, so the numbers do not depend on threads.

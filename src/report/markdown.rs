@@ -404,7 +404,7 @@ fn paper_table(s: &mut String, model: &ReportModel) {
             ));
             let _ = writeln!(
                 s,
-                "\nThe paper's 20 vs 30 comes from single Matlab runs without intervals; SPEC's 1 000-seed reference gives E_find means 18.9 vs 31.1 and E_conv means 26.4 vs 44.2."
+                "\nThe paper's 20 vs 30 comes from single Matlab runs without intervals; the 1 000-seed reference of tests/fixtures gives E_find means 18.9 vs 31.1 and E_conv means 26.4 vs 44.2."
             );
         }
         Task::CartpoleSwingup | Task::CartpoleBalance => {
@@ -464,13 +464,13 @@ fn paper_table(s: &mut String, model: &ReportModel) {
             ));
             let _ = writeln!(
                 s,
-                "\nThe paper's \"30 iterations\" for its RL agent is a time to catch the pole; its 250 for the \"limited\" LQ gives no weights (these are SPEC's Bryson weights). The learned policies are the greedy policies at the end of the budget, without exploration or supervisor."
+                "\nThe paper's \"30 iterations\" for its RL agent is a time to catch the pole; its 250 for the \"limited\" LQ gives no weights (these are the Bryson weights of docs/method.md §3). The learned policies are the greedy policies at the end of the budget, without exploration or supervisor."
             );
         }
     }
 }
 
-/// The final battery (SPEC §4) per cell, and the same tests for the LQ variants.
+/// The final battery (docs/method.md §4) per cell, and the same tests for the LQ variants.
 fn battery_table(out: &mut String, model: &ReportModel) {
     let analysis = &model.analysis;
     if analysis.measures.is_empty() {

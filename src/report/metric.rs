@@ -10,7 +10,7 @@ use crate::sweep::{Experiment, RunRecord};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum Metric {
     /// Episodes to convergence (grid: every later evaluation optimal; cart-pole: sustained
-    /// competence, 8 of 10 consecutive evaluations with score ≥ ½) (SPEC §4).
+    /// competence, 8 of 10 consecutive evaluations with score ≥ ½) (docs/method.md §4).
     EConv,
     /// Episodes to the first optimal path (grid) or successful evaluation (cart-pole).
     EFind,

@@ -384,7 +384,7 @@ fn supervisor_name(task: Task, cell: &Cell) -> String {
 }
 
 /// Warnings about a metric piling up at its horizon: more than half of the observed values in
-/// the last 10% of the horizon (SPEC §4: a degenerate endpoint).
+/// the last 10% of the horizon (docs/method.md §4: a degenerate endpoint).
 fn horizon_notes(analysis: &Analysis) -> Vec<(usize, &'static str, String)> {
     let mut notes = Vec::new();
     for (c, summaries) in analysis.summaries.iter().enumerate() {
@@ -432,7 +432,7 @@ fn rule_note(model: &ReportModel, cell: &Cell) -> Option<String> {
     let partial = cell.supervisor_fraction > 0.0 && cell.supervisor_fraction < 1.0;
     (partial && model.meta.task == Task::Gridworld).then(|| {
         format!(
-            "partial advice: the result depends on the bootstrap rule, here {} (SPEC §2)",
+            "partial advice: the result depends on the bootstrap rule, here {} (docs/method.md §1)",
             model.meta.bootstrap_rule.name()
         )
     })
@@ -634,7 +634,7 @@ fn paper_cells(experiment: &Experiment) -> Option<PaperCells> {
     })
 }
 
-/// The LQ variants' batteries (SPEC §4: the same tests as the learned policies).
+/// The LQ variants' batteries (docs/method.md §4: the same tests as the learned policies).
 fn lq_results(experiment: &Experiment) -> Vec<LqResult> {
     let World::CartPole { lq, .. } = experiment.world() else {
         return Vec::new();

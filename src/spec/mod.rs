@@ -330,7 +330,7 @@ pub fn time_metric_names(task: Task) -> &'static [&'static str] {
 /// The `[report]` table: how the statistics are computed.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ReportSpec {
-    /// Bootstrap resamples B (SPEC §6: at least 10 000).
+    /// Bootstrap resamples B (docs/method.md §6: at least 10 000).
     pub bootstrap_resamples: u32,
     /// Confidence level of every interval.
     pub confidence: f64,

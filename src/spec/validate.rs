@@ -192,7 +192,7 @@ fn waypoints(c: &mut Collector<'_>, spec: &Spec) {
         c.error(
             Section::Waypoints,
             loc,
-            format!("waypoints.{PAPER}: {PAPER:?} is the built-in set of SPEC §1; give yours another name"),
+            format!("waypoints.{PAPER}: {PAPER:?} is the built-in set of docs/method.md §2; give yours another name"),
         );
     }
     if spec.task != Task::Gridworld {

@@ -1,4 +1,4 @@
-//! Statistics (SPEC §6). Every function documents its formula and its reference, and is tested
+//! Statistics (docs/method.md §6). Every function documents its formula and its reference, and is tested
 //! against values computed by an independent implementation (scipy, lifelines or by hand; see
 //! `tests/stats_reference.rs` and `tests/stats_reference.py`).
 

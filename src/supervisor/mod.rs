@@ -1,4 +1,4 @@
-//! Supervisors and the rule that mixes their advice into the learner's choice (SPEC §2).
+//! Supervisors and the rule that mixes their advice into the learner's choice (docs/method.md §1).
 //!
 //! * [`WaypointSet`]: a human marks waypoint cells of the grid world with a preferred action;
 //!   advice *overrides* the learner's choice there with probability f.

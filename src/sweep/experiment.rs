@@ -283,7 +283,7 @@ impl Experiment {
     }
 
     /// The horizon of `e_conv` in episodes: the budget for the grid world, the last evaluation
-    /// that can start a window of 10 for the cart-pole (SPEC §4).
+    /// that can start a window of 10 for the cart-pole (docs/method.md §4).
     pub fn conv_horizon(&self) -> u32 {
         match self.cells.first().and_then(|c| self.cartpole_training(c)) {
             Some(t) => t.conv_horizon(),

@@ -29,7 +29,7 @@ pub struct RunRecord {
 }
 
 /// The cart-pole part of a run record: the endpoints of the evaluations and the final battery
-/// of the greedy policy (SPEC §4). `None` is a censored value.
+/// of the greedy policy (docs/method.md §4). `None` is a censored value.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct CartPoleRecord {
     /// Mean evaluation score over the budget.

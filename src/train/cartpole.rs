@@ -1,4 +1,4 @@
-//! The cart-pole with the LQ supervisor (SPEC §3, §4).
+//! The cart-pole with the LQ supervisor (docs/method.md §3, §4).
 //!
 //! Training is ε-greedy Q-learning over the boxes; on an exploration step near upright the LQ's
 //! nearest action is taken with probability f. Every `eval_every` episodes the greedy policy
@@ -18,7 +18,7 @@ use crate::env::cartpole::{CartPoleParams, CartPoleState, forces, wrap_angle};
 use crate::seed::{RunSeeds, SrlRng, Stream};
 use crate::supervisor::follows_advice;
 
-/// The two cart-pole tasks of SPEC §3.
+/// The two cart-pole tasks of docs/method.md §3.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum CartPoleTask {
     /// Start hanging, swing up and balance; ≤ 1000 steps.
@@ -36,7 +36,7 @@ impl CartPoleTask {
         }
     }
 
-    /// Default evaluation period in episodes (SPEC §4).
+    /// Default evaluation period in episodes (docs/method.md §4).
     pub fn default_eval_every(self) -> u32 {
         match self {
             CartPoleTask::SwingUp => 100,
@@ -63,7 +63,7 @@ pub const SUCCESS_SCORE: f64 = 0.5;
 pub const CONV_SUCCESSES: usize = 8;
 /// … among this many consecutive ones.
 pub const CONV_WINDOW: usize = 10;
-/// Steps in U over which the LQ command at entry is examined (SPEC §3, Fig. 9).
+/// Steps in U over which the LQ command at entry is examined (docs/method.md §3, Fig. 9).
 pub const ENTRY_STEPS: usize = 10;
 
 /// Everything that defines a cart-pole training run except its seeds.
@@ -169,7 +169,7 @@ pub struct CartPoleEpisode {
     pub evaluation: Option<Evaluation>,
 }
 
-/// Per-run metrics of a cart-pole training (SPEC §4); `None` = censored.
+/// Per-run metrics of a cart-pole training (docs/method.md §4); `None` = censored.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CartPoleOutcome {
     /// Sustained competence: the episode of the first evaluation e such that at least 8 of the
@@ -236,7 +236,7 @@ impl Scores {
 }
 
 impl<'a> CartPoleTraining<'a> {
-    /// The greedy evaluation's fixed starts (SPEC §4): the same for every run.
+    /// The greedy evaluation's fixed starts (docs/method.md §4): the same for every run.
     pub fn evaluation_starts(&self) -> Vec<CartPoleState> {
         let n = self.eval_starts as usize;
         match self.task {

@@ -1,4 +1,4 @@
-//! The grid world with waypoint advice (SPEC §1, §2, §4).
+//! The grid world with waypoint advice (docs/method.md §2, §2, §4).
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -28,7 +28,7 @@ impl ConvergenceTracker {
 /// How the value of an advised next state is bootstrapped in override mode.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Bootstrap {
-    /// V(s′) = f·Q(s′, advice) + (1 − f)·max Q(s′) at advised s′ (SPEC §2, the default).
+    /// V(s′) = f·Q(s′, advice) + (1 − f)·max Q(s′) at advised s′ (docs/method.md §1, the default).
     #[default]
     AdviceConsistent,
     /// V(s′) = max Q(s′) everywhere: the naive rule, kept to demonstrate the waypoint trap
@@ -111,7 +111,7 @@ impl EvaluationCache {
 /// supervised run and its baseline of the same replicate draw the same numbers.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Streams {
-    /// One stream per run (SPEC §5): the pair shares its draws until its trajectories differ.
+    /// One stream per run (docs/method.md §5): the pair shares its draws until its trajectories differ.
     #[default]
     PerRun,
     /// A fresh stream per (run, episode): the pair shares the first draws of every episode.
@@ -131,7 +131,7 @@ pub struct GridEpisode {
     pub eval_length: Option<u32>,
 }
 
-/// Per-run metrics of a grid-world training (SPEC §4); `None` = censored at the budget.
+/// Per-run metrics of a grid-world training (docs/method.md §4); `None` = censored at the budget.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GridOutcome {
     /// First episode whose evaluation path is optimal.

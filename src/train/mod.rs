@@ -1,5 +1,5 @@
 //! One training run, read top to bottom: the grid world with waypoints ([`grid`]) and the
-//! cart-pole with the LQ supervisor ([`cartpole`]) (SPEC §2 and §4).
+//! cart-pole with the LQ supervisor ([`cartpole`]) (docs/method.md §1 and §4).
 //!
 //! A run owns its generators (derived in [`crate::seed`]), calls `on_episode` after every
 //! training episode (for learning curves or printing) and returns its per-run metrics. Nothing
