@@ -66,6 +66,42 @@ pub enum Command {
     Man,
 }
 
+/// Parses `args` (the program name first), runs the command, prints any error and returns the
+/// exit code: the whole program, for `main` and for the Python package's `python -m srl`.
+pub fn main_with(args: Vec<String>) -> i32 {
+    let args = insert_default_subcommand(args);
+    let cli = match Cli::try_parse_from(&args) {
+        Ok(cli) => cli,
+        Err(e) => {
+            let _ = e.print();
+            return if e.use_stderr() { 2 } else { 0 };
+        }
+    };
+    let result = match cli.command {
+        Command::Run(args) => run::run(&args),
+        Command::Validate(args) => validate::validate(&args),
+        Command::Merge(args) => merge::merge(&args),
+        Command::Status(args) => status::status(&args),
+        Command::Slurm(args) => slurm::slurm(&args),
+        Command::Report(args) => report::report(&args),
+        Command::Compare(args) => compare::compare(&args),
+        Command::Lq(args) => lq::lq(&args),
+        Command::Rollout(args) => rollout::rollout(&args),
+        Command::Train(args) => train::train(&args),
+        Command::Completions(args) => docs::completions(&args),
+        Command::Man => docs::man(),
+    };
+    match result {
+        Ok(()) => 0,
+        // A closed pipe (`srl-sweep validate s.toml | head`) is not a failure.
+        Err(Error::Io { source, .. }) if source.kind() == std::io::ErrorKind::BrokenPipe => 0,
+        Err(e) => {
+            eprintln!("error: {e}");
+            e.exit_code()
+        }
+    }
+}
+
 /// `srl-sweep SPEC.toml ...` means `srl-sweep run SPEC.toml ...`.
 pub fn insert_default_subcommand(mut args: Vec<String>) -> Vec<String> {
     const COMMANDS: [&str; 15] = [

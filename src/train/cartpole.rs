@@ -147,15 +147,20 @@ impl Evaluation {
     }
 }
 
-/// One cart-pole transition as the learner sees it.
-#[derive(Debug, Clone, Copy)]
-struct Transition {
-    next: CartPoleState,
+/// One cart-pole transition as the learner sees it (and an agent outside srl, through the
+/// Python package's environments).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Transition {
+    /// The state after the step.
+    pub next: CartPoleState,
     /// The box of `next`.
-    box_index: usize,
-    upright: bool,
-    reward: f64,
-    terminal: bool,
+    pub box_index: usize,
+    /// Whether `next` is in the upright region U.
+    pub upright: bool,
+    /// The step's reward.
+    pub reward: f64,
+    /// Whether the episode ends (off the track; in `balance`, the pole fell).
+    pub terminal: bool,
 }
 
 /// A training episode, with the evaluation that followed it when one was due.
@@ -264,7 +269,9 @@ impl<'a> CartPoleTraining<'a> {
         windows * self.eval_every
     }
 
-    fn training_start(&self, rng: &mut impl rand::Rng) -> CartPoleState {
+    /// The start of a training episode: hanging (swing-up), or θ uniform in ±5° drawn from
+    /// `rng` (balance).
+    pub fn training_start(&self, rng: &mut impl rand::Rng) -> CartPoleState {
         match self.task {
             CartPoleTask::SwingUp => CartPoleState::hanging(),
             CartPoleTask::Balance => {
@@ -281,9 +288,9 @@ impl<'a> CartPoleTraining<'a> {
         }
     }
 
-    /// Applies action `action` in `state`.
+    /// Applies action `action` (0: −F, 1: 0, 2: +F) in `state`.
     #[inline]
-    fn transition(&self, state: &CartPoleState, action: usize) -> Transition {
+    pub fn transition(&self, state: &CartPoleState, action: usize) -> Transition {
         // Action 0, 1, 2 is −F, 0, +F: (a − 1)·F is exactly `forces(F)[a]`, without the table.
         let force = (action as f64 - 1.0) * self.params.force_magnitude;
         let next = self.params.step(state, force);
@@ -318,6 +325,14 @@ impl<'a> CartPoleTraining<'a> {
             CartPoleTask::SwingUp => eval.longest_upright >= SWINGUP_SUCCESS_RUN,
             CartPoleTask::Balance => !eval.failed && eval.steps >= self.max_steps,
         }
+    }
+
+    /// The LQ supervisor's advice in `state` (the same rule the training follows): the LQ's
+    /// nearest action in the balancing boxes, `None` outside them.
+    pub fn lq_advice(&self, state: &CartPoleState) -> Option<usize> {
+        let lq = self.supervisor.as_ref().unwrap_or(&self.lq);
+        (self.boxes.index(state) < self.boxes.n_balance_states())
+            .then(|| lq.nearest_action(lq.command(state)))
     }
 
     /// A learner for this training: a fresh Q-table and the run's generators.
