@@ -250,3 +250,30 @@ fn cartpole_reports_have_the_impulse_figures() {
     // Two cells, 501 states each.
     assert_eq!(impulse.lines().count(), 1 + 2 * 501);
 }
+
+#[test]
+fn a_new_report_removes_the_figures_it_no_longer_draws_and_nothing_else() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("s");
+    // Two supervised values of f: the figures across the axis replace the per-cell ones,
+    // which are drawn only with --per-cell-figures.
+    sweep(
+        &out,
+        &[
+            "--per-cell-figures",
+            "--set",
+            "sweep.supervisor_fraction=[0.0, 0.5, 1.0]",
+        ],
+    );
+    let per_cell = out.join("figures/km_e_conv_cell001.svg");
+    assert!(per_cell.exists());
+    let mine = out.join("figures/my-notes.svg");
+    std::fs::write(&mine, "<svg/>").unwrap();
+    srl().arg("report").arg(&out).assert().success();
+    assert!(
+        !per_cell.exists(),
+        "a per-cell figure of the earlier report is left"
+    );
+    assert!(mine.exists(), "a file srl did not write was removed");
+    assert!(out.join("figures/distribution_e_conv.svg").exists());
+}

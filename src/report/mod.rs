@@ -87,6 +87,24 @@ pub fn write(dir: &SweepDir, model: &ReportModel) -> Result<()> {
         write(&format!("figures/{}", figure.file), svg.as_bytes())?;
         drawn.insert(figure.file.clone(), svg);
     }
+    // Figures an earlier report drew and this one does not (another version, other flags) go:
+    // only files srl recorded as its own.
+    for old in dir.inventory() {
+        if let Some(name) = old.strip_prefix("figures/")
+            && !drawn.contains_key(name)
+        {
+            match std::fs::remove_file(dir.file(&old)) {
+                Ok(()) => {}
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+                Err(e) => {
+                    return Err(Error::io(
+                        format!("removing {}", dir.file(&old).display()),
+                        e,
+                    ));
+                }
+            }
+        }
+    }
     write("summary.csv", &tables::summary_csv(model)?)?;
     write("summary_long.csv", &tables::summary_long_csv(model)?)?;
     write("comparisons.csv", &tables::comparisons_csv(model)?)?;
