@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
-# The SPEC grid experiment (paper map, 1 000 + 1 000 trainings of 150 episodes, the greedy
+# The reference grid experiment (paper map, 1 000 + 1 000 trainings of 150 episodes, the greedy
 # evaluation after every episode) in srl and in numba, side by side on this machine: A B A B A B,
 # medians of the whole-process wall times. The numba side (benches/numba_grid.py) is written
-# from SPEC.md alone. numba and numpy are installed into target/numba-venv from PyPI on first use.
+# from docs/method.md alone. numba and numpy are installed into target/numba-venv from PyPI on first use.
 #
 #   bash scripts/bench-numba.sh            # 3 rounds
 #   ROUNDS=5 bash scripts/bench-numba.sh
