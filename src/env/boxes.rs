@@ -184,6 +184,7 @@ impl Boxes {
     }
 
     /// Number of balancing states (they come first).
+    #[inline]
     pub fn n_balance_states(&self) -> usize {
         self.n_balance
     }
@@ -195,7 +196,7 @@ impl Boxes {
     }
 
     /// The discrete state of `state`.
-    #[inline]
+    #[inline(always)]
     pub fn index(&self, state: &CartPoleState) -> usize {
         let theta = wrap_angle(state.theta);
         if theta.abs() <= self.upright_limit {

@@ -162,7 +162,7 @@ pub fn wrap_angle(theta: f64) -> f64 {
 
 impl CartPoleParams {
     /// Accelerations `(ẍ, θ̈)` at `state` under `force`.
-    #[inline(always)]
+    #[inline]
     pub fn accelerations(&self, state: &CartPoleState, force: f64) -> (f64, f64) {
         let (sin, cos) = sin_cos(state.theta);
         match self.friction {
@@ -216,7 +216,7 @@ impl CartPoleParams {
     }
 
     /// Advances `state` by one time step under `force`.
-    #[inline(always)]
+    #[inline]
     pub fn step(&self, state: &CartPoleState, force: f64) -> CartPoleState {
         let (xdd, thdd) = self.accelerations(state, force);
         let dt = self.dt;
