@@ -8,7 +8,7 @@
 //! covers the truth. Every interval's coverage is printed with its Wilson interval, beside the
 //! coverage of the intervals the report does not flag and the share it flags.
 //!
-//! Run: `cargo bench --bench coverage` (about 15 minutes on 2 cores). Environment:
+//! Run: `cargo bench --bench coverage` (about 10 minutes on 2 cores). Environment:
 //! `SRL_COVERAGE_TRUTH` (runs per cell for the truth, default 200 000), `SRL_COVERAGE_REPORTS`
 //! (reports per regime and n, default 1 000), `SRL_COVERAGE_N` (comma-separated n, default
 //! `30,100`), `SRL_COVERAGE_B` (bootstrap resamples, default the report's 10 000),

@@ -19,7 +19,7 @@ td.num{text-align:right;font-variant-numeric:tabular-nums;white-space:nowrap}\
 code{background:#f3f3f3;padding:0 .2em;border-radius:3px}\
 figure{margin:1.5em 0;border:1px solid #eee;padding:.5em}figure svg{max-width:100%;height:auto}\
 figcaption{font-style:italic;color:#444;font-size:.92em}\
-@media(min-width:1000px){figure{display:inline-block;width:calc(50% - 2.2em);vertical-align:top;margin:.5em}}.draft{background:#fff3cd;padding:.5em}";
+@media(min-width:1000px){figure{display:inline-block;width:calc(50% - 3.2em);vertical-align:top;margin:.5em}}.draft{background:#fff3cd;padding:.5em}";
 
 /// The HTML page of `markdown`, with `figures` (file name under `figures/` → SVG text)
 /// inlined where the Markdown shows them.
