@@ -25,19 +25,10 @@ use super::metric::Metric;
 use super::model::axis_text;
 use super::text::{P_FLOOR, fmt_p, interval};
 
-const AXES: [Axis; 7] = [
-    Axis::Epsilon,
-    Axis::Alpha,
-    Axis::Gamma,
-    Axis::SupervisorFraction,
-    Axis::AdviceEpisodes,
-    Axis::Waypoints,
-    Axis::Boxes,
-];
-
 /// A cell's parameters as one text: what matches a cell of A with a cell of B.
 pub fn cell_parameters(cell: &Cell) -> String {
-    AXES.iter()
+    Axis::ALL
+        .iter()
         .map(|&a| format!("{}={}", a.name(), axis_text(cell, a)))
         .collect::<Vec<_>>()
         .join(" ")

@@ -915,16 +915,6 @@ pub fn axis_text(cell: &Cell, axis: Axis) -> String {
     }
 }
 
-const AXES: [Axis; 7] = [
-    Axis::Epsilon,
-    Axis::Alpha,
-    Axis::Gamma,
-    Axis::SupervisorFraction,
-    Axis::AdviceEpisodes,
-    Axis::Waypoints,
-    Axis::Boxes,
-];
-
 fn axis_symbol(axis: Axis) -> &'static str {
     match axis {
         Axis::Epsilon => "ε",
@@ -940,8 +930,9 @@ fn axis_symbol(axis: Axis) -> &'static str {
 /// Each cell's label by the parameters that vary across the sweep ("ε=0.1 f=1 paper"), so
 /// that a figure's cells read without the table of cells.
 fn varying_labels(cells: &[Cell]) -> Vec<String> {
-    let varying: Vec<Axis> = AXES
-        .into_iter()
+    let varying: Vec<Axis> = Axis::ALL
+        .iter()
+        .copied()
         .filter(|&a| {
             let first = cells.first().map(|c| axis_text(c, a));
             cells.iter().any(|c| Some(axis_text(c, a)) != first)
@@ -987,8 +978,9 @@ fn axis_groups(experiment: &Experiment) -> Vec<AxisGroup<'_>> {
         }
         let mut keyed: Vec<(String, Vec<(String, &Cell)>)> = Vec::new();
         for c in experiment.cells().iter().filter(|c| !c.is_baseline()) {
-            let held: Vec<String> = AXES
-                .into_iter()
+            let held: Vec<String> = Axis::ALL
+                .iter()
+                .copied()
                 .filter(|&a| {
                     a != axis
                         && experiment
