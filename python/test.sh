@@ -6,6 +6,14 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 venv=target/python-venv
+if ! python3 -c 'import ensurepip, venv' 2> /dev/null; then
+    if [[ -f target/setup-skipped/python-venv ]]; then
+        echo "SKIPPED: Python's venv could not be installed: $(cat target/setup-skipped/python-venv)"
+        exit 0
+    fi
+    echo "python3 has no venv module: run scripts/setup.sh first (README, Setup)" >&2
+    exit 1
+fi
 rm -rf "$venv"
 python3 -m venv "$venv"
 "$venv/bin/pip" install --quiet --upgrade pip

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Everything a new machine needs for the whole test suite beyond the Rust toolchain, from the
-# package registries: SLURM and munge (the cluster test, tests/slurm.rs) and Chromium (the
-# report.html test, tests/report_html.rs).
+# package registries: SLURM and munge (the cluster test, tests/slurm.rs), Chromium (the
+# report.html test, tests/report_html.rs) and Python's venv (python/test.sh).
 #
 # Where a package cannot be installed (no root, no registry) the reason is left in
 # target/setup-skipped/<part>, and the test that needs it says so and skips; without such a
@@ -28,6 +28,9 @@ apt_install() { # PART PACKAGE...
 
 if ! command -v slurmctld > /dev/null || ! command -v munged > /dev/null; then
     apt_install slurm slurmd slurmctld slurm-client munge
+fi
+if ! python3 -c 'import ensurepip, venv' 2> /dev/null; then
+    apt_install python-venv python3-venv # the Python package's tests (python/test.sh)
 fi
 if ! command -v chromium > /dev/null; then
     apt_install chromium chromium
