@@ -10,7 +10,7 @@ use srl::report::analysis::bootstrap_config;
 use srl::report::sequential::{self, SequentialPlan};
 use srl::spec::Override;
 use srl::spec::document::apply_overrides;
-use srl::sweep::finalize::{Collection, Timing, finalize, manifest};
+use srl::sweep::finalize::{Collection, CurveSums, Timing, finalize, manifest};
 use srl::sweep::ledger::{Expectation, LedgerWriter, scan};
 use srl::sweep::lock::{Lock, Mode};
 use srl::sweep::merge::ShardFiles;
@@ -415,6 +415,10 @@ impl Stage<'_> {
         let display = ProgressDisplay::new(self.quiet, pending.len() as u64);
         let signals = self.signals;
         let collection = &self.collection;
+        // Each worker folds curves into its own sums (the costly part), so the shared
+        // collection is held only for the record.
+        let sums: Vec<Mutex<CurveSums>> =
+            (0..jobs).map(|_| Mutex::new(CurveSums::new(e))).collect();
         let executed = execute(
             e,
             &pending,
@@ -427,8 +431,21 @@ impl Stage<'_> {
                     d.update(p);
                 }
             },
-            &|entry| collection.lock().expect("collection").add(entry),
+            &|entry| {
+                let worker = rayon::current_thread_index().unwrap_or(0) % sums.len();
+                sums[worker]
+                    .lock()
+                    .expect("curve sums")
+                    .add(entry.record.cell_id, &entry.curves);
+                collection.lock().expect("collection").add_folded(entry);
+            },
         );
+        {
+            let mut collection = collection.lock().expect("collection");
+            for s in sums {
+                collection.merge(s.into_inner().expect("curve sums"));
+            }
+        }
         if let Some(d) = &display {
             d.finish();
         }

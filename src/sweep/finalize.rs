@@ -49,20 +49,63 @@ pub struct Collection {
     runs: u64,
 }
 
+/// Adds one run's block sums to the histograms of its cell.
+fn fold_curves(
+    histograms: &mut [Vec<BlockHistogram>],
+    metrics: usize,
+    cell_id: usize,
+    curves: &[Vec<u64>],
+) {
+    for (m, curve) in curves.iter().enumerate() {
+        let blocks = &mut histograms[cell_id * metrics + m];
+        for (block, &sum) in blocks.iter_mut().zip(curve) {
+            block.add(sum);
+        }
+    }
+}
+
+fn empty_histograms(experiment: &Experiment) -> Vec<Vec<BlockHistogram>> {
+    let metrics = experiment.curve_metrics();
+    experiment
+        .cells()
+        .iter()
+        .flat_map(|_| metrics.iter())
+        .map(|&m| vec![BlockHistogram::default(); experiment.curve_layout(m).blocks as usize])
+        .collect()
+}
+
+/// The curves' block sums of some runs, folded apart from the [`Collection`]: one per worker
+/// thread, so that workers never wait on each other for the costliest part of collecting a
+/// run. Histograms are counts, so merging them in any order gives the same result.
+#[derive(Debug, Clone)]
+pub struct CurveSums {
+    histograms: Vec<Vec<BlockHistogram>>,
+    metrics: usize,
+}
+
+impl CurveSums {
+    /// Empty sums for `experiment`.
+    pub fn new(experiment: &Experiment) -> Self {
+        CurveSums {
+            histograms: empty_histograms(experiment),
+            metrics: experiment.curve_metrics().len(),
+        }
+    }
+
+    /// Adds the curves of one run of `cell_id`.
+    pub fn add(&mut self, cell_id: usize, curves: &[Vec<u64>]) {
+        fold_curves(&mut self.histograms, self.metrics, cell_id, curves);
+    }
+}
+
 impl Collection {
     /// An empty collection for `experiment`; `keep_curves` keeps every run's curve (for
     /// `--save-curves`).
     pub fn new(experiment: &Experiment, keep_curves: bool) -> Self {
         let metrics = experiment.curve_metrics();
-        let histograms = experiment
-            .cells()
-            .iter()
-            .flat_map(|_| metrics.iter())
-            .map(|&m| vec![BlockHistogram::default(); experiment.curve_layout(m).blocks as usize])
-            .collect();
         Collection {
             records: vec![None; experiment.id_space() as usize],
-            histograms,
+            histograms: empty_histograms(experiment),
             curves: keep_curves.then(Vec::new),
             traces: vec![Vec::new(); experiment.cells().len()],
             metrics: metrics.len(),
@@ -73,13 +116,19 @@ impl Collection {
 
     /// Folds in one checked ledger entry.
     pub fn add(&mut self, entry: LedgerEntry) {
+        fold_curves(
+            &mut self.histograms,
+            self.metrics,
+            entry.record.cell_id,
+            &entry.curves,
+        );
+        self.add_folded(entry);
+    }
+
+    /// Folds in one checked ledger entry whose curves were folded into a [`CurveSums`] (merged
+    /// in later with [`Collection::merge`]).
+    pub fn add_folded(&mut self, entry: LedgerEntry) {
         let r = entry.record;
-        for (m, curve) in entry.curves.iter().enumerate() {
-            let blocks = &mut self.histograms[r.cell_id * self.metrics + m];
-            for (block, &sum) in blocks.iter_mut().zip(curve) {
-                block.add(sum);
-            }
-        }
         if let Some(trace) = entry.impulse {
             self.traces[r.cell_id].push(trace);
         }
@@ -90,6 +139,15 @@ impl Collection {
             curves.push((r.clone(), entry.curves));
         }
         self.records[id] = Some(r);
+    }
+
+    /// Merges curve sums folded apart (by one worker thread) into the collection.
+    pub fn merge(&mut self, sums: CurveSums) {
+        for (mine, theirs) in self.histograms.iter_mut().zip(&sums.histograms) {
+            for (a, b) in mine.iter_mut().zip(theirs) {
+                a.merge(b);
+            }
+        }
     }
 
     /// Whether run `run_id` was collected.
