@@ -277,3 +277,18 @@ fn a_new_report_removes_the_figures_it_no_longer_draws_and_nothing_else() {
     assert!(mine.exists(), "a file srl did not write was removed");
     assert!(out.join("figures/distribution_e_conv.svg").exists());
 }
+
+#[test]
+fn a_heat_map_is_drawn_only_when_some_median_is_reached() {
+    let dir = tempfile::tempdir().unwrap();
+    let two_axes = ["--set", "sweep.epsilon=[0.1, 0.2]"];
+    let reached = dir.path().join("reached");
+    sweep(&reached, &two_axes);
+    assert!(reached.join("figures/heatmap_e_conv.svg").exists());
+    // Three episodes: no run converges, every median is "not reached".
+    let none = dir.path().join("none");
+    sweep(&none, &[two_axes[0], two_axes[1], "--set", "episodes=3"]);
+    assert!(!none.join("figures/heatmap_e_conv.svg").exists());
+    let md = std::fs::read_to_string(none.join("report.md")).unwrap();
+    assert!(!md.contains("heatmap_e_conv.svg"));
+}

@@ -123,6 +123,9 @@ pub enum Chart {
         cells: Vec<Distribution>,
         /// Dashed horizontal lines (y, legend label), e.g. the LQ controllers' values.
         references: Vec<(f64, String)>,
+        /// Whether the values are times to an event, some of them censored (the chart then says
+        /// how many per cell); false for per-run values such as tolerances.
+        censoring: bool,
     },
     /// A heat map of `values[y][x]`.
     HeatMap {
@@ -787,6 +790,7 @@ fn figures(
             horizon: analysis.horizons[m],
             cells: dists,
             references,
+            censoring: true,
         }
     };
     for (m, metric) in analysis.metrics.iter().enumerate().take(2) {
@@ -1279,6 +1283,10 @@ fn heat_map(experiment: &Experiment, analysis: &Analysis) -> Option<Figure> {
                 .collect()
         })
         .collect();
+    // A map of nothing but "not reached" says less than the table does.
+    if !values.iter().flatten().any(|v| v.is_finite()) {
+        return None;
+    }
     let title = format!(
         "Median episodes to convergence over {} × {}",
         x_axis.name(),
@@ -1430,6 +1438,7 @@ fn tolerance_figure(model: &ReportModel, labels: &[String]) -> Vec<Figure> {
                 horizon: f64::from(crate::control::battery::TOLERANCE_MAX_DEG),
                 cells,
                 references,
+                censoring: false,
             },
         });
     }

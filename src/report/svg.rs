@@ -91,7 +91,8 @@ pub fn svg(chart: &Chart) -> Result<String> {
             horizon,
             cells,
             references,
-        } => distribution_chart(title, y_label, *horizon, cells, references),
+            censoring,
+        } => distribution_chart(title, y_label, *horizon, cells, references, *censoring),
         Chart::Map {
             title,
             rows,
@@ -476,6 +477,7 @@ fn distribution_chart(
     horizon: f64,
     cells: &[Distribution],
     references: &[(f64, String)],
+    censoring: bool,
 ) -> Result<String> {
     use crate::stats::quantile;
     render(|root| {
@@ -506,7 +508,11 @@ fn distribution_chart(
         for (i, c) in cells.iter().enumerate() {
             let color = PALETTE[usize::from(!c.supervised)];
             let total = c.observed.len() as u64 + c.censored;
-            let note = format!("{}/{} cens.", c.censored, total);
+            let note = if censoring {
+                format!("{}/{} cens.", c.censored, total)
+            } else {
+                String::new()
+            };
             chart
                 .draw_series(std::iter::once(Text::new(
                     note,
@@ -583,9 +589,26 @@ fn distribution_chart(
                 BLACK.stroke_width(3),
             )))
             .map_err(fail("the legend"))?
-            .label("median (box: quartiles, whiskers: 5th-95th percentile of converged runs)")
+            .label(if censoring {
+                "median (box: quartiles, whiskers: 5th-95th percentile of the observed values)"
+            } else {
+                "median (box: quartiles, whiskers: 5th-95th percentile of the runs)"
+            })
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], BLACK.stroke_width(3)));
-        draw_legend!(chart, SeriesLabelPosition::LowerRight, 13);
+        // The legend goes where the boxes are not: above them when they stay low (and no
+        // censoring notes take the top row).
+        let top = cells
+            .iter()
+            .filter(|c| !c.observed.is_empty())
+            .map(|c| quantile(&c.observed, 0.95))
+            .chain(references.iter().map(|r| r.0))
+            .fold(0.0, f64::max);
+        let corner = if !censoring && top < 0.55 * horizon {
+            SeriesLabelPosition::UpperRight
+        } else {
+            SeriesLabelPosition::LowerRight
+        };
+        draw_legend!(chart, corner, 13);
         Ok(())
     })
 }
