@@ -31,7 +31,7 @@ def main(path: str) -> None:
         if len(parts) < 4 or regime is None:
             continue
         interval, coverage, flagged = parts[0], parts[1].split(" ")[0], parts[3]
-        column = f"{regime} n={n}" if not interval.startswith("Δ RMST after") else f"{regime} n={n}"
+        column = f"{regime} n={n}"
         if column not in columns:
             columns.append(column)
         text = coverage if flagged in ("0.0%", "") else f"{coverage} ({flagged} flagged)"

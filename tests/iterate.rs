@@ -180,3 +180,37 @@ fn completions_and_the_man_page_cover_every_subcommand() {
         assert!(man.contains(sub), "man page lacks {sub}");
     }
 }
+
+#[test]
+fn sweeps_with_different_budgets_are_compared_at_the_shorter_one() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (long, short) = (tmp.path().join("long"), tmp.path().join("short"));
+    sweep(&long, &[]);
+    sweep(&short, &["--set", "episodes=30"]);
+    let out = tmp.path().join("cmp");
+    srl()
+        .arg("compare")
+        .arg(&long)
+        .arg(&short)
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .success();
+    let header = csv::Reader::from_path(out.join("compare.csv"))
+        .unwrap()
+        .headers()
+        .unwrap()
+        .clone();
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    let table = rows(&out.join("compare.csv"));
+    assert_eq!(table.len(), 4);
+    for r in &table {
+        assert_eq!(&r[col("horizon")], "30.0");
+        // The first 30 episodes of a run are the same whatever the budget, so the first optimal
+        // path, restricted to 30 episodes, is the same in both sweeps.
+        if &r[col("metric")] == "e_find" {
+            assert_eq!(&r[col("delta_rmst")], "0.0");
+            assert_eq!(&r[col("prob_b_sooner")], "0.5");
+        }
+    }
+}

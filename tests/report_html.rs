@@ -43,14 +43,19 @@ fn the_page_is_self_contained_and_holds_every_figure() {
     for needle in ["<script", "<link", "src=\"http", "href=\"http", "<img"] {
         assert!(!html.contains(needle), "report.html contains {needle}");
     }
-    // Every heading of report.md is in the page and its table of contents.
-    for heading in md.lines().filter(|l| l.starts_with("## ")) {
+    // Every section of report.md has its entry in the table of contents.
+    let sections = md
+        .lines()
+        .filter(|l| l.starts_with("## ") || l.starts_with("### "))
+        .count();
+    let nav = &html[html.find("<nav>").unwrap()..html.find("</nav>").unwrap()];
+    assert_eq!(nav.matches("<li").count(), sections);
+    for heading in md
+        .lines()
+        .filter(|l| l.starts_with("## ") && !l.contains('`'))
+    {
         let text = heading.trim_start_matches("## ");
-        let plain = text.replace('`', "");
-        assert!(
-            html.contains(&format!(">{}</a></li>", text.replace('`', ""))) || html.contains(&plain),
-            "{text}"
-        );
+        assert!(nav.contains(&format!(">{text}</a></li>")), "{text}");
     }
 }
 

@@ -272,6 +272,18 @@ fn actions_of(actions: &PyReadonlyArray1<'_, i64>, n: usize, count: i64) -> PyRe
     Ok(a.to_vec())
 }
 
+/// Starts a new episode in `slot`: the task's start, drawn from the slot's generator.
+fn restart(t: &CartPoleTraining<'_>, slot: &mut Slot<CartPoleState>) -> Out {
+    slot.state = t.training_start(&mut slot.rng);
+    slot.steps = 0;
+    slot.done = false;
+    Out {
+        obs: observe(&slot.state),
+        box_index: t.boxes.index(&slot.state),
+        ..Out::default()
+    }
+}
+
 /// N cart-poles stepped in one call.
 #[pyclass(module = "srl._srl")]
 struct CartPoleBatch {
@@ -324,14 +336,7 @@ impl CartPoleBatch {
                 if let Some(seed) = seed {
                     s.rng = SrlRng::seed_from_u64(mix(seed, i as u64));
                 }
-                s.state = t.training_start(&mut s.rng);
-                s.steps = 0;
-                s.done = false;
-                Out {
-                    obs: observe(&s.state),
-                    box_index: t.boxes.index(&s.state),
-                    ..Out::default()
-                }
+                restart(&t, s)
             })
             .collect();
         let (obs, _, _, _, boxes) = arrays(py, out, 4);
@@ -355,14 +360,7 @@ impl CartPoleBatch {
             let t = cartpole(experiment);
             run_batch(pool.as_ref(), slots, &actions, |s, &a| {
                 if s.done {
-                    s.state = t.training_start(&mut s.rng);
-                    s.steps = 0;
-                    s.done = false;
-                    return Out {
-                        obs: observe(&s.state),
-                        box_index: t.boxes.index(&s.state),
-                        ..Out::default()
-                    };
+                    return restart(&t, s);
                 }
                 let step = t.transition(&s.state, a as usize);
                 s.state = step.next;
@@ -519,6 +517,11 @@ impl GridBatch {
             s.done = false;
         }
         PyArray1::from_iter(py, self.slots.iter().map(|s| s.state as i64))
+    }
+
+    #[getter]
+    fn n_states(&self) -> usize {
+        grid(&self.experiment).world.n_states()
     }
 
     /// Steps every env (NEXT_STEP autoreset, as for the cart-pole): (states, rewards,

@@ -151,8 +151,7 @@ class GridWorldVectorEnv(VectorEnv):
     def __init__(self, num_envs: int, threads: int = 1, **params: Any):
         self.num_envs = int(num_envs)
         self._core = _srl.GridBatch(overrides("gridworld", params), self.num_envs, int(threads))
-        probe = _srl.GridCore(overrides("gridworld", params))
-        self.single_observation_space = spaces.Discrete(probe.n_states)
+        self.single_observation_space = spaces.Discrete(self._core.n_states)
         self.single_action_space = spaces.Discrete(4)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)

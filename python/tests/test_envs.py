@@ -84,6 +84,7 @@ def test_rewards_and_termination_follow_the_tasks():
     assert (reward, terminated, truncated) == (-1.0, False, False)
     balance = srl.CartPoleBalanceEnv()
     obs, _ = balance.reset(seed=5)
+    first = obs.copy()
     assert abs(obs[2]) <= np.radians(5)
     steps, reward, terminated = 0, 0.0, False
     while not terminated:  # pushing one way topples the pole
@@ -92,9 +93,8 @@ def test_rewards_and_termination_follow_the_tasks():
         assert not truncated
     assert reward == -1.0 and steps < 200
     # The same seed gives the same start; another seed another.
-    a = balance.reset(seed=5)[0]
-    b = balance.reset(seed=6)[0]
-    assert np.array_equal(a, obs if False else balance.reset(seed=5)[0]) and not np.array_equal(a, b)
+    assert np.array_equal(balance.reset(seed=5)[0], first)
+    assert not np.array_equal(balance.reset(seed=6)[0], first)
 
 
 def test_episodes_are_truncated_at_max_steps():

@@ -21,26 +21,28 @@ pub struct ValidateArgs {
     pub json: bool,
 }
 
-/// Runs a few real runs of `experiment` (replicate 0 of cells spread over the sweep, until
-/// about `budget` has passed) and returns (runs timed, mean seconds per run).
+/// Runs a few real runs of `experiment` (replicates 0, 1, … of every cell in turn, until about
+/// `budget` has passed or four replicates of each ran) and returns (runs timed, mean seconds per
+/// run). Supervised cells and baselines alternate in the order, so both kinds are timed.
 fn calibrate(experiment: &Experiment, budget: std::time::Duration) -> (u32, f64) {
     let never = std::sync::atomic::AtomicBool::new(false);
-    let cells = experiment.cells();
+    let plan = experiment.base_plan();
     let started = std::time::Instant::now();
     let mut timed = 0u32;
-    // Supervised and baseline cells alternate in the order, so stepping through them visits
-    // both kinds.
-    for (k, cell) in cells.iter().enumerate().cycle().take(cells.len() * 4) {
-        let replicate = (k / cells.len().max(1)) as u32;
-        if replicate >= experiment.base_plan().replicates(cell.id) {
-            break;
-        }
-        let id = experiment.run_id(cell, replicate);
-        if experiment.run(id, &never).is_some() {
-            timed += 1;
-        }
-        if started.elapsed() >= budget {
-            break;
+    'timing: for replicate in 0..4 {
+        for cell in experiment.cells() {
+            if replicate >= plan.replicates(cell.id) {
+                continue;
+            }
+            if experiment
+                .run(experiment.run_id(cell, replicate), &never)
+                .is_some()
+            {
+                timed += 1;
+            }
+            if started.elapsed() >= budget {
+                break 'timing;
+            }
         }
     }
     let seconds = started.elapsed().as_secs_f64();

@@ -14,16 +14,18 @@ use crate::format::{csv_bytes, markdown_table, num};
 use crate::named::Named;
 use crate::seed::{mix, stable_key};
 use crate::spec::Axis;
-use crate::stats::TimeToEvent;
 use crate::stats::bootstrap::BootstrapConfig;
 use crate::stats::compare::holm;
 use crate::sweep::Cell;
 
 use super::ReportInputs;
-use super::analysis::{Comparison, Interval, MetricSummary, bootstrap_config, compare, summarise};
+use super::analysis::{
+    Comparison, MetricSummary, bootstrap_config, cell_observations, compare, summarise,
+};
 use super::metric::Metric;
 use super::model::axis_text;
-use super::text::{P_FLOOR, fmt_p, interval};
+use super::tables::{caveat, p_value, triple};
+use super::text::{fmt_p, interval};
 
 /// A cell's parameters as one text: what matches a cell of A with a cell of B.
 pub fn cell_parameters(cell: &Cell) -> String {
@@ -93,17 +95,8 @@ pub fn compare_sweeps(a: &ReportInputs, b: &ReportInputs) -> Result<SweepCompari
             let horizon = metric
                 .horizon(&a.experiment)
                 .min(metric.horizon(&b.experiment));
-            let obs = |inputs: &ReportInputs, cell: usize| -> Vec<TimeToEvent> {
-                let mut runs: Vec<_> = inputs.runs.iter().filter(|r| r.cell_id == cell).collect();
-                runs.sort_by_key(|r| r.replicate);
-                runs.iter()
-                    .map(|r| match metric.value(r).map(f64::from) {
-                        Some(v) if v <= horizon => TimeToEvent::event(v),
-                        _ => TimeToEvent::censored(horizon),
-                    })
-                    .collect()
-            };
-            let (oa, ob) = (obs(a, ia), obs(b, ib));
+            let oa = cell_observations(&a.runs, ia, metric, horizon);
+            let ob = cell_observations(&b.runs, ib, metric, horizon);
             let name = metric.name();
             let summaries = (
                 summarise(&oa, horizon, &bootstrap, &format!("A;cell={ia};{name}")),
@@ -143,14 +136,6 @@ pub fn compare_sweeps(a: &ReportInputs, b: &ReportInputs) -> Result<SweepCompari
     })
 }
 
-fn triple(i: &Interval) -> [String; 3] {
-    [num(i.value), num(i.lo), num(i.hi)]
-}
-
-fn caveat(i: &Interval) -> String {
-    i.caveat.map_or("none".into(), |c| c.name().to_string())
-}
-
 /// compare.csv: one row per matched cell and metric.
 pub fn csv(c: &SweepComparison) -> Result<Vec<u8>> {
     let header = [
@@ -182,7 +167,6 @@ pub fn csv(c: &SweepComparison) -> Result<Vec<u8>> {
         "logrank_p",
         "p_holm",
     ];
-    let p = |v: f64| num(if v.is_finite() { v.max(P_FLOOR) } else { v });
     let rows = c.rows.iter().map(|r| {
         let k = &r.comparison;
         let mut row = vec![
@@ -200,7 +184,7 @@ pub fn csv(c: &SweepComparison) -> Result<Vec<u8>> {
             row.extend(triple(i));
             row.push(caveat(i));
         }
-        row.extend([p(k.logrank_p), p(k.p_holm)]);
+        row.extend([p_value(k.logrank_p), p_value(k.p_holm)]);
         row
     });
     csv_bytes(&header, rows)

@@ -86,11 +86,12 @@ impl Metric {
         }
     }
 
-    /// The observation of a run: an event, or censored at `horizon`.
+    /// The observation of a run: an event, or censored at `horizon` (also when the event came
+    /// after it: comparing sweeps with different budgets restricts both to the shorter one).
     pub fn observation(self, run: &RunRecord, horizon: f64) -> TimeToEvent {
-        match self.value(run) {
-            Some(v) => TimeToEvent::event(f64::from(v)),
-            None => TimeToEvent::censored(horizon),
+        match self.value(run).map(f64::from) {
+            Some(v) if v <= horizon => TimeToEvent::event(v),
+            _ => TimeToEvent::censored(horizon),
         }
     }
 }

@@ -1262,11 +1262,8 @@ fn heat_map(experiment: &Experiment, analysis: &Analysis) -> Option<Figure> {
         return None;
     };
     // A baseline has no waypoints: it stands for every set at f = 0.
-    let matches = |c: &Cell, axis: Axis, v: &String| match axis {
-        Axis::Waypoints => c.is_baseline() || c.waypoints.as_ref() == Some(v),
-        Axis::Boxes => c.boxes.map(|b| b.name()) == Some(v.as_str()),
-        Axis::AdviceEpisodes => c.advice_episodes.map(|k| k.to_string()).as_ref() == Some(v),
-        numeric => c.number(numeric).to_string() == *v,
+    let matches = |c: &Cell, axis: Axis, v: &String| {
+        (axis == Axis::Waypoints && c.is_baseline()) || axis_text(c, axis) == *v
     };
     let values: Vec<Vec<f64>> = y_values
         .iter()

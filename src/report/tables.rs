@@ -19,17 +19,18 @@ fn role(cell: &Cell) -> &'static str {
     }
 }
 
-fn triple(i: &Interval) -> [String; 3] {
+/// An interval as its three CSV fields.
+pub(super) fn triple(i: &Interval) -> [String; 3] {
     [num(i.value), num(i.lo), num(i.hi)]
 }
 
 /// An interval's caveat as a CSV field (`none` when it has none).
-fn caveat(i: &Interval) -> String {
+pub(super) fn caveat(i: &Interval) -> String {
     i.caveat.map_or("none".into(), |c| c.name().to_string())
 }
 
 /// A p-value as written: no smaller than [`P_FLOOR`], which any CSV reader recovers.
-fn p_value(p: f64) -> String {
+pub(super) fn p_value(p: f64) -> String {
     num(if p.is_finite() { p.max(P_FLOOR) } else { p })
 }
 
