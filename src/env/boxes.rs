@@ -97,6 +97,23 @@ pub struct Boxes {
     n_states: usize,
 }
 
+/// A borrowed view of a [`Boxes`]: its edges in SI units and radians, and its counts.
+#[derive(Debug, Clone, Copy)]
+pub struct Layout<'a> {
+    /// Balancing edges: x, ẋ, θ, θ̇.
+    pub balance: [&'a [f64]; 4],
+    /// Swing-up edges: x, ẋ, θ̇.
+    pub swingup: [&'a [f64]; 3],
+    /// Number of swing-up angle bins.
+    pub theta_bins: usize,
+    /// Width of one swing-up angle bin (degrees).
+    pub theta_width: f64,
+    /// Half width of the upright region (rad).
+    pub upright_limit: f64,
+    /// Number of balancing states.
+    pub n_balance: usize,
+}
+
 /// Why a set of edges was refused.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error("{field}: {message}")]
@@ -178,6 +195,27 @@ impl Boxes {
             .expect("the default edges are valid")
     }
 
+    /// The edges and counts [`Self::index`] works from, for the lane version
+    /// ([`super::lanes::index`]).
+    pub fn layout(&self) -> Layout<'_> {
+        let [x, xd, th, thd] = &self.balance;
+        let [sx, sxd, sthd] = &self.swingup;
+        Layout {
+            balance: [x, xd, th, thd],
+            swingup: [sx, sxd, sthd],
+            theta_bins: self.swingup_theta_bins,
+            theta_width: self.theta_width(),
+            upright_limit: self.upright_limit,
+            n_balance: self.n_balance,
+        }
+    }
+
+    /// Width in degrees of one swing-up angle bin.
+    #[inline(always)]
+    fn theta_width(&self) -> f64 {
+        (360.0 - 2.0 * UPRIGHT_LIMIT_DEG) / self.swingup_theta_bins as f64
+    }
+
     /// Total number of discrete states.
     pub fn n_states(&self) -> usize {
         self.n_states
@@ -213,8 +251,7 @@ impl Boxes {
             if psi < 0.0 {
                 psi += 360.0;
             }
-            let span = 360.0 - 2.0 * UPRIGHT_LIMIT_DEG;
-            let width = span / self.swingup_theta_bins as f64;
+            let width = self.theta_width();
             // `as usize` truncates toward zero and takes negatives to 0: the same bin as
             // floor(·).max(0), without the out-of-line floor.
             let ith =

@@ -3,4 +3,5 @@
 pub mod boxes;
 pub mod cartpole;
 pub mod gridworld;
+pub mod lanes;
 pub mod trig;

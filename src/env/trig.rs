@@ -37,14 +37,7 @@ const C6: f64 = f64::from_bits(0xBDA8_FAE9_BE88_38D4);
 #[inline]
 pub fn sin_cos(x: f64) -> (f64, f64) {
     let n = round_half_away(x * TWO_OVER_PI);
-    let r = (x - n * PIO2_HEAD) - n * PIO2_TAIL;
-    let z = r * r;
-    let sin_poly = S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)));
-    let sin_r = r + (z * r) * (S1 + z * sin_poly);
-    let cos_poly = z * (C1 + z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * C6)))));
-    let half_z = 0.5 * z;
-    let w = 1.0 - half_z;
-    let cos_r = w + (((1.0 - w) - half_z) + z * cos_poly);
+    let (sin_r, cos_r) = kernel(reduce(x, n));
     // The quadrant without a branch (the swinging pole makes one unpredictable): odd quadrants
     // swap sin and cos; the sine is negated in quadrants 2 and 3, the cosine in 1 and 2. A
     // negation is a flip of the sign bit, so the bits are those of the `match` it replaces.
@@ -57,6 +50,31 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
         f64::from_bits(s.to_bits() ^ sin_sign),
         f64::from_bits(c.to_bits() ^ cos_sign),
     )
+}
+
+/// The Cody–Waite reduction: x − n·π/2 in two parts, for the multiple n = round(x·2/π).
+#[inline(always)]
+pub(crate) fn reduce(x: f64, n: f64) -> f64 {
+    (x - n * PIO2_HEAD) - n * PIO2_TAIL
+}
+
+/// `x · 2/π`, the quotient [`reduce`] takes the rounded multiple of.
+#[inline(always)]
+pub(crate) fn quadrants(x: f64) -> f64 {
+    x * TWO_OVER_PI
+}
+
+/// The fdlibm kernels on the reduced argument r ∈ [−π/4, π/4]: (sin r, cos r).
+#[inline(always)]
+pub(crate) fn kernel(r: f64) -> (f64, f64) {
+    let z = r * r;
+    let sin_poly = S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)));
+    let sin_r = r + (z * r) * (S1 + z * sin_poly);
+    let cos_poly = z * (C1 + z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * C6)))));
+    let half_z = 0.5 * z;
+    let w = 1.0 - half_z;
+    let cos_r = w + (((1.0 - w) - half_z) + z * cos_poly);
+    (sin_r, cos_r)
 }
 
 /// `x.round()` (halves away from zero) without the out-of-line libm call baseline x86-64 makes

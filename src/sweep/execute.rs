@@ -3,14 +3,14 @@
 //! progress callback.
 
 use std::sync::Mutex;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 
 use rayon::prelude::*;
 
 use crate::error::{Error, Result};
 use crate::spec::canonical;
 
-use super::experiment::Experiment;
+use super::experiment::{Experiment, FinishedRun};
 use super::ledger::{LedgerEntry, LedgerWriter};
 
 /// How a caller stops an execution: `stop` starts no new run (the runs in flight finish and are
@@ -75,37 +75,72 @@ pub fn execute(
     let write_error: Mutex<Option<std::io::Error>> = Mutex::new(None);
     let path = ledger.path().to_path_buf();
     let ledger = Mutex::new(ledger);
-    pool.install(|| {
-        pending.par_iter().for_each(|&run_id| {
-            if flags.stop.load(Ordering::Relaxed) {
-                return;
-            }
-            started.fetch_add(1, Ordering::Relaxed);
-            let Some(run) = experiment.run(run_id, &flags.abandon) else {
-                started.fetch_sub(1, Ordering::Relaxed);
-                return;
-            };
-            let steps = run.record.total_steps;
-            // Serialise outside the lock: the lock is held only for the write.
-            let entry = LedgerEntry::new(&hash, run);
-            let line = entry.to_line();
-            let written = ledger.lock().expect("ledger lock").append(&line);
-            if let Err(e) = written {
-                *write_error.lock().expect("error lock") = Some(e);
-                flags.stop.store(true, Ordering::SeqCst);
-                started.fetch_sub(1, Ordering::Relaxed);
-                return;
-            }
-            on_written(entry);
-            let n = done.fetch_add(1, Ordering::Relaxed) + 1;
-            let total_steps = env_steps.fetch_add(steps, Ordering::Relaxed) + steps;
-            let in_flight = started.load(Ordering::Relaxed).saturating_sub(n);
-            on_progress(Progress {
-                done: n,
-                in_flight,
-                env_steps: total_steps,
-            });
+    // Appends a finished run to the ledger and reports it; `false` when the write failed.
+    let write = |run: FinishedRun| {
+        let steps = run.record.total_steps;
+        // Serialise outside the lock: the lock is held only for the write.
+        let entry = LedgerEntry::new(&hash, run);
+        let line = entry.to_line();
+        let written = ledger.lock().expect("ledger lock").append(&line);
+        if let Err(e) = written {
+            *write_error.lock().expect("error lock") = Some(e);
+            flags.stop.store(true, Ordering::SeqCst);
+            return false;
+        }
+        on_written(entry);
+        let n = done.fetch_add(1, Ordering::Relaxed) + 1;
+        let total_steps = env_steps.fetch_add(steps, Ordering::Relaxed) + steps;
+        let in_flight = started.load(Ordering::Relaxed).saturating_sub(n);
+        on_progress(Progress {
+            done: n,
+            in_flight,
+            env_steps: total_steps,
         });
+        true
+    };
+    let start = |_run_id| {
+        if flags.stop.load(Ordering::Relaxed) {
+            return false;
+        }
+        started.fetch_add(1, Ordering::Relaxed);
+        true
+    };
+    pool.install(|| {
+        if experiment.is_cartpole() {
+            // Each worker trains its runs in vector lanes, taking the next pending run whenever
+            // a lane is free.
+            let trainings = experiment.cartpole_trainings();
+            let cursor = AtomicUsize::new(0);
+            rayon::scope(|scope| {
+                for _ in 0..jobs {
+                    scope.spawn(|_| {
+                        let mut taken = 0u64;
+                        let mut written = 0u64;
+                        let mut next = || {
+                            let id = *pending.get(cursor.fetch_add(1, Ordering::Relaxed))?;
+                            start(id).then(|| {
+                                taken += 1;
+                                id
+                            })
+                        };
+                        let mut done_one = |run| written += u64::from(write(run));
+                        experiment.run_lanes(&trainings, &mut next, &flags.abandon, &mut done_one);
+                        // Runs dropped (abandoned, or their write failed) are no longer in flight.
+                        started.fetch_sub(taken - written, Ordering::Relaxed);
+                    });
+                }
+            });
+        } else {
+            pending.par_iter().for_each(|&id| {
+                if !start(id) {
+                    return;
+                }
+                let written = experiment.run(id, &flags.abandon).is_some_and(&write);
+                if !written {
+                    started.fetch_sub(1, Ordering::Relaxed);
+                }
+            });
+        }
     });
     if let Some(e) = write_error.into_inner().expect("error lock") {
         return Err(Error::io(format!("appending to {}", path.display()), e));

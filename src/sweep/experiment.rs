@@ -3,7 +3,7 @@
 //! for a figure.
 
 use std::collections::BTreeMap;
-use std::sync::atomic::AtomicBool;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use crate::agent::{AgentParams, QTable};
 use crate::control::lq::LqController;
@@ -12,7 +12,10 @@ use crate::env::gridworld::GridWorld;
 use crate::error::Diagnostics;
 use crate::seed::{RunSeeds, stable_key};
 use crate::spec::{Spec, Task};
-use crate::train::{CartPoleEpisode, CartPoleTask, CartPoleTraining, GridEpisode, GridTraining};
+use crate::train::lanes::{LaneControl, LaneRun, run_lanes};
+use crate::train::{
+    CartPoleEpisode, CartPoleOutcome, CartPoleTask, CartPoleTraining, GridEpisode, GridTraining,
+};
 
 use super::cell::{Cell, expand};
 use super::curve::{CurveAccumulator, CurveLayout};
@@ -178,6 +181,11 @@ impl Experiment {
     /// The cells, in order.
     pub fn cells(&self) -> &[Cell] {
         &self.cells
+    }
+
+    /// Whether the world is the cart-pole.
+    pub fn is_cartpole(&self) -> bool {
+        matches!(self.world, World::CartPole { .. })
     }
 
     /// The world.
@@ -369,7 +377,28 @@ impl Experiment {
         mut on_episode: impl FnMut(Episode<'_>),
     ) -> Option<Replay> {
         let seeds = self.seeds(cell, replicate);
-        let mut record = RunRecord {
+        let mut record = self.blank_record(cell, replicate, &seeds);
+        let (policy, impulse_trace) = (None, None);
+        if let Some(training) = self.grid_training(cell) {
+            let outcome = training.run_until(&seeds, abandon, |e| on_episode(Episode::Grid(e)))?;
+            record.e_conv = outcome.e_conv;
+            record.e_find = outcome.e_find;
+            record.total_steps = outcome.total_steps;
+        } else if let Some(training) = self.cartpole_training(cell) {
+            let (outcome, q) =
+                training.run_until(&seeds, abandon, |e| on_episode(Episode::CartPole(e)))?;
+            return Some(cartpole_replay(record, outcome, q));
+        }
+        Some(Replay {
+            record,
+            policy,
+            impulse_trace,
+        })
+    }
+
+    /// An empty record of replicate `replicate` of `cell`, its metrics to be filled in.
+    fn blank_record(&self, cell: &Cell, replicate: u32, seeds: &RunSeeds) -> RunRecord {
+        RunRecord {
             run_id: self.run_id(cell, replicate),
             cell_id: cell.id,
             replicate,
@@ -379,67 +408,142 @@ impl Experiment {
             e_find: None,
             total_steps: 0,
             cartpole: None,
-        };
-        let mut policy = None;
-        let mut impulse_trace = None;
-        if let Some(training) = self.grid_training(cell) {
-            let outcome = training.run_until(&seeds, abandon, |e| on_episode(Episode::Grid(e)))?;
-            record.e_conv = outcome.e_conv;
-            record.e_find = outcome.e_find;
-            record.total_steps = outcome.total_steps;
-        } else if let Some(training) = self.cartpole_training(cell) {
-            let (outcome, q) =
-                training.run_until(&seeds, abandon, |e| on_episode(Episode::CartPole(e)))?;
-            record.e_conv = outcome.e_conv;
-            record.e_find = outcome.e_find;
-            record.total_steps = outcome.total_steps;
-            let b = &outcome.battery;
-            record.cartpole = Some(CartPoleRecord {
-                auc: outcome.auc,
-                final_score: outcome.final_score,
-                balance_steps: b.balance_steps,
-                impulse_failed: b.impulse.failed,
-                catch_steps: b.impulse.catch,
-                recovery_2deg: b.impulse.steps_2deg,
-                recovery_5deg: b.impulse.steps_5deg,
-                tolerance_pos: b.tolerance_pos,
-                tolerance_neg: b.tolerance_neg,
-                swingup_steps_upright: b.swingup_steps_upright,
-                entry_lq_command: outcome.entry_lq_command,
-            });
-            policy = Some(q);
-            impulse_trace = Some(outcome.impulse_trace);
         }
-        Some(Replay {
-            record,
-            policy,
-            impulse_trace,
-        })
+    }
+
+    /// Fresh block-sum accumulators, one per curve metric of the task.
+    fn curve_accumulators(&self) -> Vec<CurveAccumulator> {
+        self.curve_metrics()
+            .iter()
+            .map(|&m| CurveAccumulator::new(self.curve_layout(m)))
+            .collect()
     }
 
     /// Runs `run_id` as a sweep does: its metrics and its block-sum learning curves; `None` when
     /// `abandon` was set before it finished.
     pub fn run(&self, run_id: u64, abandon: &AtomicBool) -> Option<FinishedRun> {
         let (cell, replicate) = self.locate(run_id);
-        let mut curves: Vec<CurveAccumulator> = self
-            .curve_metrics()
-            .iter()
-            .map(|&m| CurveAccumulator::new(self.curve_layout(m)))
-            .collect();
-        let replay = self.replay_until(cell, replicate, abandon, |episode| match episode {
-            Episode::Grid(e) => curves[0].push(e.steps),
-            Episode::CartPole(e) => {
-                if let Some(evaluation) = e.evaluation {
-                    curves[0].push(evaluation.successes);
-                }
-                curves[1].push(e.training.steps_upright);
-                curves[2].push(e.training.longest_upright);
-            }
+        let mut curves = self.curve_accumulators();
+        let replay = self.replay_until(cell, replicate, abandon, |episode| {
+            fold_episode(&mut curves, episode)
         })?;
         Some(FinishedRun {
             record: replay.record,
             curves: curves.into_iter().map(CurveAccumulator::finish).collect(),
             impulse_trace: replay.impulse_trace,
         })
+    }
+
+    /// The cart-pole training of every cell, in cell order (empty for the grid world).
+    pub fn cartpole_trainings(&self) -> Vec<CartPoleTraining<'_>> {
+        self.cells
+            .iter()
+            .filter_map(|cell| self.cartpole_training(cell))
+            .collect()
+    }
+
+    /// Runs cart-pole runs as [`Self::run`] does, [`LANES`](crate::env::lanes::LANES) at a time
+    /// in vector lanes ([`run_lanes`], the same results): each run id `next` hands out, until
+    /// it hands out none, each finished run to `done`. `trainings` is
+    /// [`Self::cartpole_trainings`]. Returns `false` when `abandon` was set (the runs in flight
+    /// were dropped).
+    pub fn run_lanes(
+        &self,
+        trainings: &[CartPoleTraining<'_>],
+        next: &mut dyn FnMut() -> Option<u64>,
+        abandon: &AtomicBool,
+        done: &mut dyn FnMut(FinishedRun),
+    ) -> bool {
+        run_lanes(&mut LaneRuns {
+            experiment: self,
+            trainings,
+            next,
+            curves: BTreeMap::new(),
+            abandon,
+            done,
+        })
+    }
+}
+
+/// Folds one episode into a run's learning-curve accumulators.
+fn fold_episode(curves: &mut [CurveAccumulator], episode: Episode<'_>) {
+    match episode {
+        Episode::Grid(e) => curves[0].push(e.steps),
+        Episode::CartPole(e) => {
+            if let Some(evaluation) = e.evaluation {
+                curves[0].push(evaluation.successes);
+            }
+            curves[1].push(e.training.steps_upright);
+            curves[2].push(e.training.longest_upright);
+        }
+    }
+}
+
+/// The replay of a finished cart-pole training: `record` with the outcome's metrics.
+fn cartpole_replay(mut record: RunRecord, outcome: CartPoleOutcome, q: QTable<3>) -> Replay {
+    record.e_conv = outcome.e_conv;
+    record.e_find = outcome.e_find;
+    record.total_steps = outcome.total_steps;
+    let b = &outcome.battery;
+    record.cartpole = Some(CartPoleRecord {
+        auc: outcome.auc,
+        final_score: outcome.final_score,
+        balance_steps: b.balance_steps,
+        impulse_failed: b.impulse.failed,
+        catch_steps: b.impulse.catch,
+        recovery_2deg: b.impulse.steps_2deg,
+        recovery_5deg: b.impulse.steps_5deg,
+        tolerance_pos: b.tolerance_pos,
+        tolerance_neg: b.tolerance_neg,
+        swingup_steps_upright: b.swingup_steps_upright,
+        entry_lq_command: outcome.entry_lq_command,
+    });
+    Replay {
+        record,
+        policy: Some(q),
+        impulse_trace: Some(outcome.impulse_trace),
+    }
+}
+
+/// The sweep's side of the lanes: the runs to do, their curves while they run, and the
+/// caller's callbacks.
+struct LaneRuns<'e, 'c, 'b> {
+    experiment: &'e Experiment,
+    trainings: &'e [CartPoleTraining<'b>],
+    next: &'c mut dyn FnMut() -> Option<u64>,
+    curves: BTreeMap<u64, Vec<CurveAccumulator>>,
+    abandon: &'c AtomicBool,
+    done: &'c mut dyn FnMut(FinishedRun),
+}
+
+impl<'e, 'b> LaneControl<'e, 'b> for LaneRuns<'e, '_, 'b> {
+    fn next_run(&mut self) -> Option<LaneRun<'e, 'b>> {
+        let id = (self.next)()?;
+        let e = self.experiment;
+        let (cell, replicate) = e.locate(id);
+        self.curves.insert(id, e.curve_accumulators());
+        Some((id, &self.trainings[cell.id], e.seeds(cell, replicate)))
+    }
+
+    fn abandoned(&self) -> bool {
+        self.abandon.load(Ordering::Relaxed)
+    }
+
+    fn episode(&mut self, run: u64, episode: &CartPoleEpisode) {
+        let curves = self.curves.get_mut(&run).expect("a started run");
+        fold_episode(curves, Episode::CartPole(episode));
+    }
+
+    fn finished(&mut self, run: u64, outcome: CartPoleOutcome, q: QTable<3>) {
+        let e = self.experiment;
+        let (cell, replicate) = e.locate(run);
+        let seeds = e.seeds(cell, replicate);
+        let replay = cartpole_replay(e.blank_record(cell, replicate, &seeds), outcome, q);
+        let curves = self.curves.remove(&run).expect("a started run");
+        (self.done)(FinishedRun {
+            record: replay.record,
+            curves: curves.into_iter().map(CurveAccumulator::finish).collect(),
+            impulse_trace: replay.impulse_trace,
+        });
     }
 }

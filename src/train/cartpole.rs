@@ -116,8 +116,8 @@ pub struct CartPoleEpisodeStats {
 impl CartPoleEpisodeStats {
     /// Counts one step into the state `upright` or not, with `reward`; `run` is the current run
     /// of consecutive upright steps.
-    #[inline]
-    fn record(&mut self, run: &mut u32, upright: bool, reward: f64) {
+    #[inline(always)]
+    pub(crate) fn record(&mut self, run: &mut u32, upright: bool, reward: f64) {
         self.steps += 1;
         self.episode_return += reward;
         *run = if upright { *run + 1 } else { 0 };
@@ -199,14 +199,14 @@ pub struct CartPoleOutcome {
 
 /// Follows the evaluation scores of a run and gives its endpoints.
 #[derive(Debug, Clone, Default)]
-struct Scores {
+pub(crate) struct Scores {
     good: Vec<bool>,
     successes: u64,
     trials: u64,
 }
 
 impl Scores {
-    fn record(&mut self, e: Evaluation) {
+    pub(crate) fn record(&mut self, e: Evaluation) {
         self.good.push(e.succeeded());
         self.successes += u64::from(e.successes);
         self.trials += u64::from(e.starts);
@@ -241,6 +241,11 @@ impl Scores {
 }
 
 impl<'a> CartPoleTraining<'a> {
+    /// Whether the supervisor advises in training episode `episode` (from 1).
+    pub(crate) fn advising_in(&self, episode: u32) -> bool {
+        self.advice_episodes.is_none_or(|k| episode <= k)
+    }
+
     /// The greedy evaluation's fixed starts (docs/method.md §4): the same for every run.
     pub fn evaluation_starts(&self) -> Vec<CartPoleState> {
         let n = self.eval_starts as usize;
@@ -291,11 +296,20 @@ impl<'a> CartPoleTraining<'a> {
     /// Applies action `action` (0: −F, 1: 0, 2: +F) in `state`.
     #[inline]
     pub fn transition(&self, state: &CartPoleState, action: usize) -> Transition {
-        // Action 0, 1, 2 is −F, 0, +F: (a − 1)·F is exactly `forces(F)[a]`, without the table.
-        let force = (action as f64 - 1.0) * self.params.force_magnitude;
-        let next = self.params.step(state, force);
+        let next = self.params.step(state, self.force(action));
+        self.arrive(next, self.boxes.index(&next))
+    }
+
+    /// The force of action `action`: (a − 1)·F is exactly `forces(F)[a]`, without the table.
+    #[inline(always)]
+    pub(crate) fn force(&self, action: usize) -> f64 {
+        (action as f64 - 1.0) * self.params.force_magnitude
+    }
+
+    /// The transition into `next`, whose box is `box_index`.
+    #[inline(always)]
+    pub(crate) fn arrive(&self, next: CartPoleState, box_index: usize) -> Transition {
         // The balancing boxes are exactly the upright region U and come first.
-        let box_index = self.boxes.index(&next);
         let upright = box_index < self.boxes.n_balance_states();
         let (reward, terminal) = self.outcome(&next, upright);
         Transition {
@@ -308,7 +322,7 @@ impl<'a> CartPoleTraining<'a> {
     }
 
     /// Reward and termination of the transition into `next`.
-    #[inline]
+    #[inline(always)]
     fn outcome(&self, next: &CartPoleState, upright: bool) -> (f64, bool) {
         let off_track = self.params.off_track(next);
         match self.task {
@@ -320,7 +334,7 @@ impl<'a> CartPoleTraining<'a> {
         }
     }
 
-    fn start_succeeded(&self, eval: &CartPoleEpisodeStats) -> bool {
+    pub(crate) fn start_succeeded(&self, eval: &CartPoleEpisodeStats) -> bool {
         match self.task {
             CartPoleTask::SwingUp => eval.longest_upright >= SWINGUP_SUCCESS_RUN,
             CartPoleTask::Balance => !eval.failed && eval.steps >= self.max_steps,
@@ -344,6 +358,8 @@ impl<'a> CartPoleTraining<'a> {
             explore: seeds.rng(Stream::Exploration),
             supervise: seeds.rng(Stream::Supervisor),
             advising: true,
+            explore_chance: Chance::new(self.agent.epsilon),
+            coin: Chance::new(self.supervisor_fraction),
         }
     }
 
@@ -373,7 +389,7 @@ impl<'a> CartPoleTraining<'a> {
             if abandon.load(Ordering::Relaxed) {
                 return None;
             }
-            learner.advising = self.advice_episodes.is_none_or(|k| episode <= k);
+            learner.advising = self.advising_in(episode);
             let stats = learner.episode();
             total_steps += u64::from(stats.steps);
             let evaluation = (episode % self.eval_every == 0).then(|| {
@@ -389,15 +405,26 @@ impl<'a> CartPoleTraining<'a> {
             });
         }
         let q = learner.q;
+        Some((self.finish(&q, &scores, total_steps, final_score), q))
+    }
+
+    /// The endpoints of a finished training, and the final battery of its greedy policy `q`.
+    pub(crate) fn finish(
+        &self,
+        q: &QTable<3>,
+        scores: &Scores,
+        total_steps: u64,
+        final_score: f64,
+    ) -> CartPoleOutcome {
         let episode_of = |i: usize| (i as u32 + 1) * self.eval_every;
-        let greedy = |s: &CartPoleState| self.greedy_force(&q, s);
+        let greedy = |s: &CartPoleState| self.greedy_force(q, s);
         let battery = battery(&self.params, greedy);
         let mut impulse_trace = Vec::with_capacity(501);
         run_recovery(&self.params, greedy, |_, s, _| {
             impulse_trace.push((wrap_angle(s.theta).to_degrees() as f32, s.x as f32));
         });
         let entry = entry_commands(&self.params, greedy, &self.lq, ENTRY_STEPS);
-        let outcome = CartPoleOutcome {
+        CartPoleOutcome {
             e_conv: scores.sustained().map(episode_of),
             e_find: scores.first().map(episode_of),
             auc: scores.mean(),
@@ -406,8 +433,7 @@ impl<'a> CartPoleTraining<'a> {
             battery,
             entry_lq_command: entry.map(|u| u.iter().fold(0.0, |m: f64, c| m.max(c.abs()))),
             impulse_trace,
-        };
-        Some((outcome, q))
+        }
     }
 
     /// Trains and returns the metrics.
@@ -492,54 +518,84 @@ pub struct CartPoleLearner<'t, 'a> {
     supervise: SrlRng,
     /// Whether the supervisor still advises (advice may be withdrawn after some episodes).
     advising: bool,
+    /// The exploration test (ε).
+    explore_chance: Chance,
+    /// The advice coin (f).
+    coin: Chance,
 }
 
-impl CartPoleLearner<'_, '_> {
+impl<'t, 'a> CartPoleLearner<'t, 'a> {
+    /// The training this learner follows.
+    #[inline(always)]
+    pub(crate) fn training(&self) -> &'t CartPoleTraining<'a> {
+        self.training
+    }
+
     /// The Q-table learned so far.
     pub fn q(&self) -> &QTable<3> {
         &self.q
     }
 
+    /// Whether the supervisor still advises; set before each episode.
+    pub(crate) fn set_advising(&mut self, advising: bool) {
+        self.advising = advising;
+    }
+
+    /// The start of the next training episode (draws from the environment stream).
+    #[inline(always)]
+    pub(crate) fn start(&mut self) -> CartPoleState {
+        self.training.training_start(&mut self.environment)
+    }
+
+    /// The behaviour policy's action in `state` (box `s`): ε-greedy, and on an exploration step
+    /// near upright the LQ's nearest action with probability f (explore-mode advice), else a
+    /// uniformly random action.
+    #[inline(always)]
+    pub(crate) fn choose(&mut self, state: &CartPoleState, s: usize) -> usize {
+        let t = self.training;
+        if !self.explore_chance.sample(&mut self.explore) {
+            return self.q.greedy_random(s, &mut self.explore);
+        }
+        match &t.supervisor {
+            Some(lq)
+                if self.advising
+                    && s < t.boxes.n_balance_states()
+                    && follows_advice(t.supervisor_fraction, self.coin, &mut self.supervise) =>
+            {
+                lq.nearest_action(lq.command(state))
+            }
+            _ => self.explore.random_range(0..3u32) as usize,
+        }
+    }
+
+    /// The Q-learning update for taking `action` in box `s` with the outcome `step`.
+    #[inline(always)]
+    pub(crate) fn learn(&mut self, s: usize, action: usize, step: &Transition) {
+        let AgentParams { alpha, gamma, .. } = self.training.agent;
+        let target = if step.terminal {
+            step.reward
+        } else {
+            step.reward + gamma * self.q.max(step.box_index)
+        };
+        self.q.update(s, action, target, alpha);
+    }
+
+    /// Gives up the learned table.
+    pub(crate) fn into_q(self) -> QTable<3> {
+        self.q
+    }
+
     /// One training episode from the task's start state.
     pub fn episode(&mut self) -> CartPoleEpisodeStats {
         let t = self.training;
-        let AgentParams {
-            alpha,
-            gamma,
-            epsilon,
-            ..
-        } = t.agent;
-        let (explore, coin) = (Chance::new(epsilon), Chance::new(t.supervisor_fraction));
-        let n_balance = t.boxes.n_balance_states();
-        let supervisor = if self.advising { t.supervisor } else { None };
-        let q = &mut self.q;
-        let mut state = t.training_start(&mut self.environment);
+        let mut state = self.start();
         let mut s = t.boxes.index(&state);
         let mut stats = CartPoleEpisodeStats::default();
         let mut run = 0u32;
         while stats.steps < t.max_steps {
-            // Explore-mode advice: on an exploration step near upright, the LQ's nearest action
-            // with probability f, else a uniformly random action.
-            let action = if explore.sample(&mut self.explore) {
-                match &supervisor {
-                    Some(lq)
-                        if s < n_balance
-                            && follows_advice(t.supervisor_fraction, coin, &mut self.supervise) =>
-                    {
-                        lq.nearest_action(lq.command(&state))
-                    }
-                    _ => self.explore.random_range(0..3u32) as usize,
-                }
-            } else {
-                q.greedy_random(s, &mut self.explore)
-            };
+            let action = self.choose(&state, s);
             let step = t.transition(&state, action);
-            let target = if step.terminal {
-                step.reward
-            } else {
-                step.reward + gamma * q.max(step.box_index)
-            };
-            q.update(s, action, target, alpha);
+            self.learn(s, action, &step);
             stats.record(&mut run, step.upright, step.reward);
             state = step.next;
             s = step.box_index;

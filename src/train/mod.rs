@@ -7,6 +7,7 @@
 
 pub mod cartpole;
 pub mod grid;
+pub mod lanes;
 
 pub use cartpole::{
     CartPoleEpisode, CartPoleEpisodeStats, CartPoleLearner, CartPoleOutcome, CartPoleTask,
