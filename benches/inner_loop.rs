@@ -9,13 +9,19 @@ use std::time::{Duration, Instant};
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use srl::agent::AgentParams;
+use srl::agent::QTable;
 use srl::control::lq::{LqController, LqWeights, design};
 use srl::env::boxes::Boxes;
 use srl::env::cartpole::{CartPoleParams, CartPoleState};
 use srl::env::gridworld::{GridMap, GridWorld};
+use srl::env::lanes::Isa;
 use srl::seed::{RunSeeds, stable_key};
 use srl::supervisor::WaypointSet;
-use srl::train::{Bootstrap, CartPoleTask, CartPoleTraining, GridTraining, Streams};
+use srl::train::lanes::{LaneControl, LaneRun, run_lanes_on};
+use srl::train::{
+    Bootstrap, CartPoleEpisode, CartPoleOutcome, CartPoleTask, CartPoleTraining, GridTraining,
+    Streams,
+};
 
 /// Runs `episode` on fresh learners (a new one every `episodes_per_learner`) until `iters`
 /// steps were taken; returns the time scaled to exactly `iters` steps.
@@ -167,6 +173,50 @@ fn cartpole(c: &mut Criterion) {
     }
     group.finish();
 
+    // The same training steps, eight learners at a time in vector lanes (train/lanes.rs), on
+    // every instruction set this processor has. Fresh learners, no evaluations (as above);
+    // the lanes are abandoned once `iters` steps were taken, so no run reaches its battery.
+    let mut group = c.benchmark_group("cartpole_lanes");
+    group.throughput(Throughput::Elements(1));
+    for (name, supervisor) in [("swingup_unsupervised", None), ("swingup_lq_f1", Some(lq))] {
+        let training = CartPoleTraining {
+            params,
+            boxes: &boxes,
+            task: CartPoleTask::SwingUp,
+            agent: AgentParams::CARTPOLE,
+            supervisor,
+            supervisor_fraction: 1.0,
+            lq,
+            episodes: u32::MAX,
+            max_steps: 1_000,
+            eval_every: u32::MAX,
+            eval_starts: 10,
+            advice_episodes: None,
+            start_theta_dot: 0.0,
+        };
+        let key = stable_key(name);
+        for isa in Isa::available() {
+            group.bench_function(format!("{name}/{isa:?}"), |b| {
+                b.iter_custom(|iters| {
+                    let mut control = StepBudget {
+                        training: &training,
+                        key,
+                        runs: 0,
+                        steps: 0,
+                        budget: iters,
+                    };
+                    let start = Instant::now();
+                    run_lanes_on(isa, &mut control);
+                    let elapsed = start.elapsed();
+                    Duration::from_secs_f64(
+                        elapsed.as_secs_f64() * iters as f64 / control.steps as f64,
+                    )
+                })
+            });
+        }
+    }
+    group.finish();
+
     // The physics and discretisation alone, for comparison with the full step.
     let mut group = c.benchmark_group("cartpole_physics");
     group.throughput(Throughput::Elements(1));
@@ -184,6 +234,34 @@ fn cartpole(c: &mut Criterion) {
         })
     });
     group.finish();
+}
+
+/// Hands out fresh runs of `training` and asks the lanes to stop once `budget` training steps
+/// were taken.
+struct StepBudget<'t, 'a> {
+    training: &'t CartPoleTraining<'a>,
+    key: u64,
+    runs: u64,
+    steps: u64,
+    budget: u64,
+}
+
+impl<'t, 'a> LaneControl<'t, 'a> for StepBudget<'t, 'a> {
+    fn next_run(&mut self) -> Option<LaneRun<'t, 'a>> {
+        self.runs += 1;
+        Some((
+            self.runs,
+            self.training,
+            RunSeeds::derive(7, self.runs, self.key),
+        ))
+    }
+    fn abandoned(&self) -> bool {
+        self.steps >= self.budget
+    }
+    fn episode(&mut self, _: u64, episode: &CartPoleEpisode) {
+        self.steps += u64::from(episode.training.steps);
+    }
+    fn finished(&mut self, _: u64, _: CartPoleOutcome, _: QTable<3>) {}
 }
 
 criterion_group! {

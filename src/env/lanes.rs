@@ -5,20 +5,22 @@
 //! [`LANES`] states in one vector instruction does. Every function here performs, lane by lane,
 //! exactly the IEEE operations of its scalar counterpart ([`CartPoleParams::step`],
 //! [`Boxes::index`], [`sin_cos`](super::trig::sin_cos)) in the same order, with branches replaced
-//! by selects: the results are the same bits (tests below and in `tests/lanes.rs` compare them
-//! over millions of states).
+//! by selects, and parts no lane needs skipped: the results are the same bits (`tests/lanes.rs`
+//! compares them over hundreds of thousands of states, on every instruction set the processor
+//! has).
 //!
-//! The code is written as plain loops over fixed-size arrays so that the compiler vectorises it
-//! for whatever the target offers; [`crate::train`] calls it from a copy compiled with AVX2 when
-//! the processor has it.
+//! The arithmetic is written on a small lane type ([`V`]) whose every operation is straight-line
+//! code over a fixed-size array, which the compiler turns into vector instructions for whatever
+//! the target offers; [`crate::train::lanes`] runs it from a copy compiled for AVX2 when the
+//! processor has it ([`Isa`]).
 
 use super::boxes::Boxes;
 use super::cartpole::{CartPoleParams, CartPoleState, Friction, Integrator};
 use super::trig;
 
-/// How many states a lane group advances at once: eight `f64`, two AVX2 registers (two
-/// independent chains per instruction stream hide the latency of the divisions; 8 lanes measured
-/// 15 ns per state against 19 ns with 4).
+/// How many states advance at once: eight `f64`, two AVX2 registers, so two independent chains
+/// hide each other's latency. Measured on whole swing-up trainings: 8 lanes take 19% less CPU
+/// than 4, and 16 lanes (their eight Q-tables and registers no longer fit) 85% more.
 pub const LANES: usize = 8;
 
 /// The instruction sets a set of lanes can run on; every one gives the same bits.
@@ -26,10 +28,9 @@ pub const LANES: usize = 8;
 pub enum Isa {
     /// The target's baseline (SSE2 on x86-64, NEON on aarch64).
     Baseline,
-    /// x86-64 with AVX2: the lanes in two 256-bit registers.
+    /// x86-64 with AVX2: the lanes in two 256-bit registers. (AVX-512, one register for all
+    /// eight, measured 12% slower per step than AVX2 on an AVX-512 Xeon, so it is not offered.)
     Avx2,
-    /// x86-64 with AVX-512F: the lanes in one 512-bit register (about 5% faster than AVX2).
-    Avx512,
 }
 
 impl Isa {
@@ -40,9 +41,6 @@ impl Isa {
         {
             if std::arch::is_x86_feature_detected!("avx2") {
                 isas.push(Isa::Avx2);
-            }
-            if std::arch::is_x86_feature_detected!("avx512f") {
-                isas.push(Isa::Avx512);
             }
         }
         isas
@@ -92,23 +90,11 @@ pub fn step_and_index_on(
     ) -> [usize; LANES] {
         body(params, boxes, s, force)
     }
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx512f")]
-    fn avx512(
-        params: &CartPoleParams,
-        boxes: &Boxes,
-        s: &mut LaneStates,
-        force: &Lane,
-    ) -> [usize; LANES] {
-        body(params, boxes, s, force)
-    }
     match isa {
         Isa::Baseline => body(params, boxes, s, force),
         // SAFETY: the processor has the instruction set (asserted above).
         #[cfg(target_arch = "x86_64")]
         Isa::Avx2 => unsafe { avx2(params, boxes, s, force) },
-        #[cfg(target_arch = "x86_64")]
-        Isa::Avx512 => unsafe { avx512(params, boxes, s, force) },
         #[cfg(not(target_arch = "x86_64"))]
         _ => unreachable!("x86-64 only"),
     }
@@ -251,6 +237,11 @@ impl M {
     #[inline(always)]
     fn and(self, o: M) -> M {
         M(std::array::from_fn(|i| self.0[i] & o.0[i]))
+    }
+
+    #[inline(always)]
+    fn all(self) -> bool {
+        self.0.iter().fold(u64::MAX, |a, &b| a & b) == u64::MAX
     }
 
     #[inline(always)]
@@ -423,26 +414,40 @@ fn bins(edges: &[f64], v: V) -> V {
 pub fn index(boxes: &Boxes, s: &LaneStates) -> [usize; LANES] {
     use std::f64::consts::{PI, TAU};
     let (x, x_dot, t, theta_dot) = (V(s.x), V(s.x_dot), V(s.theta), V(s.theta_dot));
-    let wrapped = t - TAU * ((t + PI) / TAU).map(f64::floor);
-    let wrapped = wrapped.ge(V::splat(PI)).select(wrapped - TAU, wrapped);
     let in_range = V::splat(-PI).le(t).and(t.lt(V::splat(PI)));
-    let theta = in_range.select(t, wrapped);
+    // Each part is computed only when some lane needs it (it is selected lane by lane).
+    let theta = if in_range.all() {
+        t
+    } else {
+        let wrapped = t - TAU * ((t + PI) / TAU).map(f64::floor);
+        let wrapped = wrapped.ge(V::splat(PI)).select(wrapped - TAU, wrapped);
+        in_range.select(t, wrapped)
+    };
     let layout = boxes.layout();
-    let n = |e: &[f64]| (e.len() + 1) as f64;
-    let [bx, bxd, bth, bthd] = layout.balance;
-    let balance = ((bins(bx, x) * n(bxd) + bins(bxd, x_dot)) * n(bth) + bins(bth, theta)) * n(bthd)
-        + bins(bthd, theta_dot);
-    let [sx, sxd, sthd] = layout.swingup;
-    let theta_bins = layout.theta_bins as f64;
-    let psi = theta.map(f64::to_degrees);
-    let psi = psi.lt(V::splat(0.0)).select(psi + 360.0, psi);
-    // `as usize` truncates and takes negatives (and NaN) to 0: trunc, then max with 0.
-    let sth = ((psi - super::boxes::UPRIGHT_LIMIT_DEG) / layout.theta_width)
-        .map(|v| v.trunc().max(0.0).min(theta_bins - 1.0));
-    let swingup = layout.n_balance as f64
-        + ((bins(sx, x) * n(sxd) + bins(sxd, x_dot)) * theta_bins + sth) * n(sthd)
-        + bins(sthd, theta_dot);
     let upright = theta.map(f64::abs).le(V::splat(layout.upright_limit));
+    let n = |e: &[f64]| (e.len() + 1) as f64;
+    let zero = V::splat(0.0);
+    let balance = if upright.any() {
+        let [bx, bxd, bth, bthd] = layout.balance;
+        ((bins(bx, x) * n(bxd) + bins(bxd, x_dot)) * n(bth) + bins(bth, theta)) * n(bthd)
+            + bins(bthd, theta_dot)
+    } else {
+        zero
+    };
+    let swingup = if upright.all() {
+        zero
+    } else {
+        let [sx, sxd, sthd] = layout.swingup;
+        let theta_bins = layout.theta_bins as f64;
+        let psi = theta.map(f64::to_degrees);
+        let psi = psi.lt(zero).select(psi + 360.0, psi);
+        // `as usize` truncates and takes negatives (and NaN) to 0: trunc, then max with 0.
+        let sth = ((psi - super::boxes::UPRIGHT_LIMIT_DEG) / layout.theta_width)
+            .map(|v| v.trunc().max(0.0).min(theta_bins - 1.0));
+        layout.n_balance as f64
+            + ((bins(sx, x) * n(sxd) + bins(sxd, x_dot)) * theta_bins + sth) * n(sthd)
+            + bins(sthd, theta_dot)
+    };
     upright
         .select(balance, swingup)
         .0

@@ -58,8 +58,6 @@ pub fn run_lanes_on<'t, 'a: 't>(isa: Isa, control: &mut dyn LaneControl<'t, 'a>)
         // SAFETY: the processor has the instruction set (asserted above).
         #[cfg(target_arch = "x86_64")]
         Isa::Avx2 => unsafe { run_avx2(control) },
-        #[cfg(target_arch = "x86_64")]
-        Isa::Avx512 => unsafe { run_avx512(control) },
         #[cfg(not(target_arch = "x86_64"))]
         _ => unreachable!("x86-64 only"),
     }
@@ -70,13 +68,6 @@ pub fn run_lanes_on<'t, 'a: 't>(isa: Isa, control: &mut dyn LaneControl<'t, 'a>)
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn run_avx2<'t, 'a: 't>(control: &mut dyn LaneControl<'t, 'a>) -> bool {
-    Group::default().run(control)
-}
-
-/// The lanes compiled for AVX-512F: all eight in one register.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-unsafe fn run_avx512<'t, 'a: 't>(control: &mut dyn LaneControl<'t, 'a>) -> bool {
     Group::default().run(control)
 }
 
