@@ -115,13 +115,42 @@ impl<const A: usize> QTable<A> {
 
     /// The greedy action, ties broken uniformly at random (training). Draws from `rng` only when
     /// there is a tie; the k-th tied action in index order is taken for a uniform k.
-    ///
-    /// Without a tie the action is found without branches (which of the values is largest is
-    /// as good as random to the branch predictor): the largest value m, how many values equal
-    /// it, and the first index that holds it. For the finite values a Q-table holds this is the
-    /// running comparison it replaces, action for action and draw for draw (tested).
     #[inline]
     pub fn greedy_random<R: Rng + ?Sized>(&self, state: usize, rng: &mut R) -> usize {
+        let row = &self.rows[state];
+        let mut pick = 0;
+        let mut ties = 1u32;
+        for a in 1..A {
+            if row[a] > row[pick] {
+                pick = a;
+                ties = 1;
+            } else if row[a] == row[pick] {
+                ties += 1;
+            }
+        }
+        if ties == 1 {
+            return pick;
+        }
+        let best = row[pick];
+        let mut k = rng.random_range(0..ties);
+        for (a, &v) in row.iter().enumerate() {
+            if v == best {
+                if k == 0 {
+                    return a;
+                }
+                k -= 1;
+            }
+        }
+        unreachable!("the k-th tie exists")
+    }
+
+    /// [`Self::greedy_random`] without branches when there is no tie: the largest value m, how
+    /// many values equal it, and the first index that holds it. For the finite values a Q-table
+    /// holds this is the same action and the same draws (tested). Faster where the choice is
+    /// off the critical path (the cart-pole lanes: 39 → 33 ns per step), slower where it is on
+    /// it and the branches predict well (the grid world: 15 → 18 ns), so both exist.
+    #[inline]
+    pub fn greedy_random_flat<R: Rng + ?Sized>(&self, state: usize, rng: &mut R) -> usize {
         let row = &self.rows[state];
         let best = row[1..].iter().fold(row[0], |m, &v| m.max(v));
         let ties: u32 = row.iter().map(|&v| u32::from(v == best)).sum();
@@ -176,39 +205,8 @@ mod tests {
     use rand::SeedableRng;
     use rand_xoshiro::Xoshiro256PlusPlus;
 
-    /// The running comparison `greedy_random` had before it lost its branches.
-    fn greedy_random_running<const A: usize>(
-        row: &[f64; A],
-        rng: &mut Xoshiro256PlusPlus,
-    ) -> usize {
-        let mut pick = 0;
-        let mut ties = 1u32;
-        for a in 1..A {
-            if row[a] > row[pick] {
-                pick = a;
-                ties = 1;
-            } else if row[a] == row[pick] {
-                ties += 1;
-            }
-        }
-        if ties == 1 {
-            return pick;
-        }
-        let best = row[pick];
-        let mut k = rng.random_range(0..ties);
-        for (a, &v) in row.iter().enumerate() {
-            if v == best {
-                if k == 0 {
-                    return a;
-                }
-                k -= 1;
-            }
-        }
-        unreachable!()
-    }
-
     #[test]
-    fn branch_free_greedy_choice_is_the_running_comparison() {
+    fn the_branch_free_greedy_choice_is_the_running_comparison() {
         // Values from a small set, so ties of every shape occur, signed zeros included.
         let values = [-1.0, -0.0, 0.0, 0.5, 2.0];
         let mut a = Xoshiro256PlusPlus::seed_from_u64(3);
@@ -219,13 +217,13 @@ mod tests {
             let r4: [f64; 4] = std::array::from_fn(|_| values[pick.random_range(0..5usize)]);
             let (q3, q4) = (QTable { rows: vec![r3] }, QTable { rows: vec![r4] });
             assert_eq!(
-                q3.greedy_random(0, &mut a),
-                greedy_random_running(&r3, &mut b),
+                q3.greedy_random_flat(0, &mut a),
+                q3.greedy_random(0, &mut b),
                 "{r3:?}"
             );
             assert_eq!(
-                q4.greedy_random(0, &mut a),
-                greedy_random_running(&r4, &mut b),
+                q4.greedy_random_flat(0, &mut a),
+                q4.greedy_random(0, &mut b),
                 "{r4:?}"
             );
         }

@@ -554,7 +554,7 @@ impl<'t, 'a> CartPoleLearner<'t, 'a> {
     pub(crate) fn choose(&mut self, state: &CartPoleState, s: usize) -> usize {
         let t = self.training;
         if !self.explore_chance.sample(&mut self.explore) {
-            return self.q.greedy_random(s, &mut self.explore);
+            return self.q.greedy_random_flat(s, &mut self.explore);
         }
         match &t.supervisor {
             Some(lq)
