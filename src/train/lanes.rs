@@ -2,9 +2,9 @@
 //!
 //! Each of the [`LANES`] lanes carries one run: its learner, its generators and where it is in
 //! its budget (a training episode, or one start of a greedy evaluation). A tick chooses every
-//! lane's action with the run's own scalar code ([`CartPoleLearner::choose`], the greedy rule),
-//! advances all states with [`lanes::step`] and their boxes with [`lanes::index`], then lets
-//! each lane learn and keep its counts. A lane whose run ends takes the next run from the
+//! lane's action with the run's own scalar code (the learner's ε-greedy choice with advice, or
+//! the greedy rule), advances all states with [`lanes::step`] and their boxes with
+//! [`lanes::index`], then lets each lane learn and keep its counts. A lane whose run ends takes the next run from the
 //! caller. Since every run draws only from its own generators and the lane arithmetic is the
 //! scalar arithmetic bit for bit, each run's episodes and outcome are exactly those of
 //! [`CartPoleTraining::run_until`] (tested in `tests/lanes.rs`), whatever lane it ran in and
