@@ -134,6 +134,29 @@ fn gridworld_training(c: &mut Criterion) {
     group.finish();
 }
 
+/// The swing-up with the defaults (f = 1 when supervised), 2 000 episodes per learner.
+fn swingup(
+    boxes: &Boxes,
+    supervisor: Option<LqController>,
+    lq: LqController,
+) -> CartPoleTraining<'_> {
+    CartPoleTraining {
+        params: CartPoleParams::default(),
+        boxes,
+        task: CartPoleTask::SwingUp,
+        agent: AgentParams::CARTPOLE,
+        supervisor,
+        supervisor_fraction: 1.0,
+        lq,
+        episodes: 2_000,
+        max_steps: 1_000,
+        eval_every: 100,
+        eval_starts: 10,
+        advice_episodes: None,
+        start_theta_dot: 0.0,
+    }
+}
+
 fn cartpole(c: &mut Criterion) {
     let params = CartPoleParams::default();
     let boxes = Boxes::paper();
@@ -144,21 +167,7 @@ fn cartpole(c: &mut Criterion) {
     let mut group = c.benchmark_group("cartpole_step");
     group.throughput(Throughput::Elements(1));
     for (name, supervisor) in [("swingup_unsupervised", None), ("swingup_lq_f1", Some(lq))] {
-        let training = CartPoleTraining {
-            params,
-            boxes: &boxes,
-            task: CartPoleTask::SwingUp,
-            agent: AgentParams::CARTPOLE,
-            supervisor,
-            supervisor_fraction: 1.0,
-            lq,
-            episodes: 2_000,
-            max_steps: 1_000,
-            eval_every: 100,
-            eval_starts: 10,
-            advice_episodes: None,
-            start_theta_dot: 0.0,
-        };
+        let training = swingup(&boxes, supervisor, lq);
         let key = stable_key(name);
         group.bench_function(name, |b| {
             b.iter_custom(|iters| {
@@ -180,19 +189,9 @@ fn cartpole(c: &mut Criterion) {
     group.throughput(Throughput::Elements(1));
     for (name, supervisor) in [("swingup_unsupervised", None), ("swingup_lq_f1", Some(lq))] {
         let training = CartPoleTraining {
-            params,
-            boxes: &boxes,
-            task: CartPoleTask::SwingUp,
-            agent: AgentParams::CARTPOLE,
-            supervisor,
-            supervisor_fraction: 1.0,
-            lq,
             episodes: u32::MAX,
-            max_steps: 1_000,
             eval_every: u32::MAX,
-            eval_starts: 10,
-            advice_episodes: None,
-            start_theta_dot: 0.0,
+            ..swingup(&boxes, supervisor, lq)
         };
         let key = stable_key(name);
         for isa in Isa::available() {

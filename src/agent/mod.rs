@@ -58,6 +58,27 @@ impl Chance {
     }
 }
 
+/// The k-th of the `ties` actions whose value is `best`, in index order, for a uniform k drawn
+/// from `rng`.
+#[inline]
+fn tie_break<R: Rng + ?Sized, const A: usize>(
+    row: &[f64; A],
+    best: f64,
+    ties: u32,
+    rng: &mut R,
+) -> usize {
+    let mut k = rng.random_range(0..ties);
+    for (a, &v) in row.iter().enumerate() {
+        if v == best {
+            if k == 0 {
+                return a;
+            }
+            k -= 1;
+        }
+    }
+    unreachable!("the k-th tie exists")
+}
+
 /// A Q-table with `A` actions per state, stored as one contiguous row per state.
 #[derive(Debug, Clone, PartialEq)]
 pub struct QTable<const A: usize> {
@@ -131,17 +152,7 @@ impl<const A: usize> QTable<A> {
         if ties == 1 {
             return pick;
         }
-        let best = row[pick];
-        let mut k = rng.random_range(0..ties);
-        for (a, &v) in row.iter().enumerate() {
-            if v == best {
-                if k == 0 {
-                    return a;
-                }
-                k -= 1;
-            }
-        }
-        unreachable!("the k-th tie exists")
+        tie_break(row, row[pick], ties, rng)
     }
 
     /// [`Self::greedy_random`] without branches when there is no tie: the largest value m, how
@@ -161,16 +172,7 @@ impl<const A: usize> QTable<A> {
             }
             return pick;
         }
-        let mut k = rng.random_range(0..ties);
-        for (a, &v) in row.iter().enumerate() {
-            if v == best {
-                if k == 0 {
-                    return a;
-                }
-                k -= 1;
-            }
-        }
-        unreachable!("the k-th tie exists")
+        tie_break(row, best, ties, rng)
     }
 
     /// The ε-greedy choice: with probability ε (`explore`) a uniformly random action, else
