@@ -58,6 +58,15 @@ impl Chance {
     }
 }
 
+/// The larger of two Q-values: one `maxsd`, where `f64::max` adds a NaN check to every
+/// comparison. The two differ only for a NaN (a Q-table holds none: its rewards and initial
+/// value are finite) and in which zero they return for −0 and +0, which no target can tell
+/// apart (r + γ·(±0) is the same float for every finite r but −0, which no reward is).
+#[inline(always)]
+fn larger(a: f64, b: f64) -> f64 {
+    if b > a { b } else { a }
+}
+
 /// The k-th of the `ties` actions whose value is `best`, in index order, for a uniform k drawn
 /// from `rng`.
 #[inline]
@@ -114,11 +123,7 @@ impl<const A: usize> QTable<A> {
     #[inline]
     pub fn max(&self, state: usize) -> f64 {
         let row = &self.rows[state];
-        let mut best = row[0];
-        for &v in &row[1..] {
-            best = best.max(v);
-        }
-        best
+        row[1..].iter().fold(row[0], |m, &v| larger(m, v))
     }
 
     /// The greedy action, ties broken by lowest index (evaluation).
@@ -163,7 +168,7 @@ impl<const A: usize> QTable<A> {
     #[inline]
     pub fn greedy_random_flat<R: Rng + ?Sized>(&self, state: usize, rng: &mut R) -> usize {
         let row = &self.rows[state];
-        let best = row[1..].iter().fold(row[0], |m, &v| m.max(v));
+        let best = row[1..].iter().fold(row[0], |m, &v| larger(m, v));
         let ties: u32 = row.iter().map(|&v| u32::from(v == best)).sum();
         if ties == 1 {
             let mut pick = A - 1;
