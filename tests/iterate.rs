@@ -31,29 +31,44 @@ fn rows(path: &Path) -> Vec<csv::StringRecord> {
     reader.records().map(|r| r.unwrap()).collect()
 }
 
+/// `srl-sweep compare A B --out OUT`, which must succeed; its compare.csv as the header and the
+/// rows.
+fn compare(a: &Path, b: &Path, out: &Path) -> (csv::StringRecord, Vec<csv::StringRecord>) {
+    srl()
+        .arg("compare")
+        .arg(a)
+        .arg(b)
+        .arg("--out")
+        .arg(out)
+        .assert()
+        .success();
+    let path = out.join("compare.csv");
+    let header = csv::Reader::from_path(&path)
+        .unwrap()
+        .headers()
+        .unwrap()
+        .clone();
+    (header, rows(&path))
+}
+
+/// The position of column `name` in `header`.
+fn column(header: &csv::StringRecord, name: &str) -> usize {
+    header
+        .iter()
+        .position(|h| h == name)
+        .unwrap_or_else(|| panic!("no column {name}"))
+}
+
 #[test]
 fn a_sweep_compared_with_itself_differs_by_nothing() {
     let tmp = tempfile::tempdir().unwrap();
     let a = tmp.path().join("a");
     sweep(&a, &[]);
     let out = tmp.path().join("cmp");
-    srl()
-        .arg("compare")
-        .arg(&a)
-        .arg(&a)
-        .arg("--out")
-        .arg(&out)
-        .assert()
-        .success();
-    let table = rows(&out.join("compare.csv"));
+    let (header, table) = compare(&a, &a, &out);
     // Two cells × two metrics, all matched.
     assert_eq!(table.len(), 4);
-    let header = csv::Reader::from_path(out.join("compare.csv"))
-        .unwrap()
-        .headers()
-        .unwrap()
-        .clone();
-    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    let col = |name: &str| column(&header, name);
     for r in &table {
         // Identical samples: no difference, P(sooner) exactly ½, log-rank statistic 0.
         assert_eq!(&r[col("delta_rmst")], "0.0");
@@ -84,18 +99,13 @@ fn compare_matches_cells_by_parameters_and_says_what_has_no_match() {
     // A third sweep with a different seed matches cell for cell, with real differences.
     let c = tmp.path().join("c");
     sweep(&c, &["--set", "seed=8"]);
-    let out = tmp.path().join("ac");
-    srl()
-        .arg("compare")
-        .arg(&a)
-        .arg(&c)
-        .arg("--out")
-        .arg(&out)
-        .assert()
-        .success();
-    let table = rows(&out.join("compare.csv"));
+    let (header, table) = compare(&a, &c, &tmp.path().join("ac"));
     assert_eq!(table.len(), 4);
-    assert!(table.iter().any(|r| &r[17] != "0.0"), "some Δ RMST differs");
+    let delta_rmst = column(&header, "delta_rmst");
+    assert!(
+        table.iter().any(|r| &r[delta_rmst] != "0.0"),
+        "some Δ RMST differs"
+    );
     // A comparison is never written over a sweep directory.
     srl()
         .arg("compare")
@@ -187,22 +197,8 @@ fn sweeps_with_different_budgets_are_compared_at_the_shorter_one() {
     let (long, short) = (tmp.path().join("long"), tmp.path().join("short"));
     sweep(&long, &[]);
     sweep(&short, &["--set", "episodes=30"]);
-    let out = tmp.path().join("cmp");
-    srl()
-        .arg("compare")
-        .arg(&long)
-        .arg(&short)
-        .arg("--out")
-        .arg(&out)
-        .assert()
-        .success();
-    let header = csv::Reader::from_path(out.join("compare.csv"))
-        .unwrap()
-        .headers()
-        .unwrap()
-        .clone();
-    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
-    let table = rows(&out.join("compare.csv"));
+    let (header, table) = compare(&long, &short, &tmp.path().join("cmp"));
+    let col = |name: &str| column(&header, name);
     assert_eq!(table.len(), 4);
     for r in &table {
         assert_eq!(&r[col("horizon")], "30.0");

@@ -323,9 +323,15 @@ fn lanes_stop_taking_runs_and_can_be_abandoned() {
 }
 
 #[test]
-fn the_processor_has_the_baseline_and_reports_what_else() {
+fn the_instruction_sets_offered_are_those_the_processor_reports() {
     let isas = Isa::available();
-    assert_eq!(isas[0], Isa::Baseline);
+    assert_eq!(isas[0], Isa::Baseline, "the baseline is always there");
+    #[cfg(target_arch = "x86_64")]
+    assert_eq!(
+        isas.contains(&Isa::Avx2),
+        std::arch::is_x86_feature_detected!("avx2"),
+        "AVX2 is offered exactly when the processor has it"
+    );
     assert_eq!(Isa::best(), *isas.last().unwrap());
     eprintln!("lanes run on {isas:?}");
 }

@@ -36,7 +36,7 @@ const C6: f64 = f64::from_bits(0xBDA8_FAE9_BE88_38D4);
 /// working with the unwrapped angle as docs/method.md §3 requires.
 #[inline]
 pub fn sin_cos(x: f64) -> (f64, f64) {
-    let n = round_half_away(x * TWO_OVER_PI);
+    let n = round_half_away(quadrants(x));
     let (sin_r, cos_r) = kernel(reduce(x, n));
     // The quadrant without a branch (the swinging pole makes one unpredictable): odd quadrants
     // swap sin and cos; the sine is negated in quadrants 2 and 3, the cosine in 1 and 2. A

@@ -436,9 +436,17 @@ impl Experiment {
 
     /// The cart-pole training of every cell, in cell order (empty for the grid world).
     pub fn cartpole_trainings(&self) -> Vec<CartPoleTraining<'_>> {
+        if !self.is_cartpole() {
+            return Vec::new();
+        }
+        // Indexed by cell id, so every cell must have its training (a skipped one would shift
+        // the rest onto the wrong cells).
         self.cells
             .iter()
-            .filter_map(|cell| self.cartpole_training(cell))
+            .map(|cell| {
+                self.cartpole_training(cell)
+                    .expect("every cell of a cart-pole experiment has its boxes")
+            })
             .collect()
     }
 
