@@ -93,6 +93,17 @@ fn resuming_with_fewer_replicates_is_refused_and_loses_nothing() {
     run(&large, &out, &[]);
     let before: Vec<Vec<u8>> = OUTPUTS.iter().map(|n| read(&out.join(n))).collect();
     let ledger = read(&out.join("ledger.jsonl"));
+    // Workers append in the order runs finish, so which line holds the first replicate beyond
+    // 0..6 depends on the scheduling: find it, and expect the error to name that line.
+    let (line, replicate) = text(&out.join("ledger.jsonl"))
+        .lines()
+        .enumerate()
+        .find_map(|(i, record)| {
+            let v: serde_json::Value = serde_json::from_str(record).unwrap();
+            let r = v["replicate"].as_u64().unwrap();
+            (r >= 6).then_some((i + 1, r))
+        })
+        .expect("the 12-replicate sweep holds replicates beyond 6");
     srl()
         .arg("run")
         .arg(&small)
@@ -102,10 +113,9 @@ fn resuming_with_fewer_replicates_is_refused_and_loses_nothing() {
         .arg("--quiet")
         .assert()
         .failure()
-        .stderr(predicate::str::contains("ledger.jsonl:"))
-        .stderr(predicate::str::contains(
-            "replicate: 6 is beyond this spec's replicates 0..6",
-        ));
+        .stderr(predicate::str::contains(format!(
+            "ledger.jsonl:{line}:1: replicate: {replicate} is beyond this spec's replicates 0..6",
+        )));
     for (name, bytes) in OUTPUTS.iter().zip(before) {
         assert!(read(&out.join(name)) == bytes, "{name} changed");
     }
