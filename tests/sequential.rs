@@ -76,6 +76,17 @@ fn resuming_with_more_replicates_keeps_every_run_and_matches_a_fresh_sweep() {
     // 4 cells × 15 new replicates; the 40 runs already there are kept.
     assert!(stderr.contains("100 runs (60 now)"), "{stderr}");
     assert!(text(&out.join("spec.toml")).contains("replicates = 25"));
+    // Both invocations are on record, oldest first, with what each computed.
+    let m: serde_json::Value = serde_json::from_str(&text(&out.join("manifest.json"))).unwrap();
+    let computed: Vec<u64> = m["invocations"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|i| i["runs_this_invocation"].as_u64().unwrap())
+        .collect();
+    assert_eq!(computed, [40, 60], "{m}");
+    assert_eq!(m["runs_unrecorded"], 0);
+    assert_eq!(m["runs_completed"], 100);
     let fresh = dir.path().join("fresh");
     run(&large, &fresh, &[]);
     assert_same_outputs(&out, &fresh);

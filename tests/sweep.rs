@@ -184,6 +184,17 @@ fn a_sweep_killed_with_sigkill_and_resumed_equals_an_uninterrupted_one() {
     for f in ["runs.csv", "curves.csv"] {
         assert_eq!(read(&whole.join(f)), read(&killed.join(f)), "{f}");
     }
+    // The killed invocation wrote no manifest: its runs are counted as unrecorded, and the
+    // resuming one is the only invocation listed.
+    let m: serde_json::Value =
+        serde_json::from_slice(&read(&killed.join("manifest.json"))).unwrap();
+    let invocations = m["invocations"].as_array().unwrap();
+    assert_eq!(invocations.len(), 1, "{m}");
+    let now = invocations[0]["runs_this_invocation"].as_u64().unwrap();
+    let unrecorded = m["runs_unrecorded"].as_u64().unwrap();
+    assert_eq!(now + unrecorded, 60, "{m}");
+    assert!(unrecorded >= saved as u64, "{m}");
+    assert_eq!(invocations[0]["jobs"], 2);
 }
 
 #[test]
@@ -520,4 +531,9 @@ fn manifest_records_the_run() {
     assert_eq!(m["jobs"], 2);
     assert_eq!(m["runs_completed"], 40);
     assert_eq!(m["master_seed"], "7");
+    assert_eq!(m["runs_unrecorded"], 0);
+    let invocations = m["invocations"].as_array().unwrap();
+    assert_eq!(invocations.len(), 1);
+    assert_eq!(invocations[0]["runs_this_invocation"], 40);
+    assert_eq!(invocations[0]["start_time"], m["start_time"]);
 }

@@ -10,7 +10,7 @@ use srl::report::analysis::bootstrap_config;
 use srl::report::sequential::{self, SequentialPlan};
 use srl::spec::Override;
 use srl::spec::document::apply_overrides;
-use srl::sweep::finalize::{Collection, CurveSums, Timing, finalize, manifest};
+use srl::sweep::finalize::{Collection, CurveSums, Timing, finalize, manifest, with_history};
 use srl::sweep::ledger::{Expectation, LedgerWriter, scan};
 use srl::sweep::lock::{Lock, Mode};
 use srl::sweep::merge::ShardFiles;
@@ -329,13 +329,19 @@ pub fn run(args: &RunArgs) -> Result<()> {
         }
         _ => {
             let collection = stage.collection.into_inner().expect("collection");
-            let m = manifest(
-                &experiment,
-                &plan,
-                &timing,
-                collection.runs(),
-                collection.env_steps(),
-                None,
+            let previous = std::fs::read_to_string(dir.file("manifest.json"))
+                .ok()
+                .and_then(|text| serde_json::from_str(&text).ok());
+            let m = with_history(
+                manifest(
+                    &experiment,
+                    &plan,
+                    &timing,
+                    collection.runs(),
+                    collection.env_steps(),
+                    None,
+                ),
+                previous.as_ref(),
             );
             finalize(&dir, &experiment, &plan, collection, &m)?;
             if !args.no_report {

@@ -293,6 +293,48 @@ pub fn manifest(
     })
 }
 
+/// One invocation's provenance, as its manifest records it.
+fn invocation_of(manifest: &Value) -> Value {
+    json!({
+        "srl_version": manifest["srl_version"],
+        "git_commit": manifest["git_commit"],
+        "host": manifest["host"],
+        "jobs": manifest["jobs"],
+        "start_time": manifest["start_time"],
+        "end_time": manifest["end_time"],
+        "wall_seconds": manifest["wall_seconds"],
+        "runs_this_invocation": manifest["runs_this_invocation"],
+    })
+}
+
+/// Adds to the manifest of an invocation the invocations before it, from the manifest it
+/// replaces (`previous`, that of the same sweep directory): `invocations` lists every one that
+/// finished, oldest first, so a resumed sweep keeps where and how each part of it ran.
+/// An invocation that was interrupted wrote no manifest; its saved runs are counted in
+/// `runs_unrecorded` (runs completed less those of the listed invocations). A previous manifest
+/// of another sweep (another spec hash) or of an older srl without the list contributes only
+/// its own invocation, or nothing when it is of another sweep.
+pub fn with_history(mut manifest: Value, previous: Option<&Value>) -> Value {
+    let mut invocations: Vec<Value> = match previous {
+        Some(p) if p["spec_hash"] == manifest["spec_hash"] && p.get("shards").is_none() => {
+            match p["invocations"].as_array() {
+                Some(list) => list.clone(),
+                None => vec![invocation_of(p)],
+            }
+        }
+        _ => Vec::new(),
+    };
+    invocations.push(invocation_of(&manifest));
+    let recorded: u64 = invocations
+        .iter()
+        .map(|i| i["runs_this_invocation"].as_u64().unwrap_or(0))
+        .sum();
+    let completed = manifest["runs_completed"].as_u64().unwrap_or(0);
+    manifest["runs_unrecorded"] = completed.saturating_sub(recorded).into();
+    manifest["invocations"] = Value::Array(invocations);
+    manifest
+}
+
 /// The manifest of a merge: the sweep's totals and each shard's provenance (host, jobs, wall,
 /// start and end), from the shards' own manifests.
 pub fn merged_manifest(
@@ -361,4 +403,41 @@ pub fn merged_manifest(
     value["merged_by"] = json!({"host": host_name(), "time": utc_timestamp(SystemTime::now())});
     value["shards"] = Value::Array(provenance);
     value
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn invocation(hash: &str, host: &str, now: u64, completed: u64) -> Value {
+        json!({"spec_hash": hash, "host": host, "jobs": 2, "runs_this_invocation": now,
+               "runs_completed": completed, "start_time": "t", "end_time": "t",
+               "wall_seconds": 1.0, "srl_version": "v", "git_commit": null})
+    }
+
+    #[test]
+    fn the_history_grows_by_one_invocation_and_counts_the_unrecorded_runs() {
+        let first = with_history(invocation("h", "a", 30, 40), None);
+        assert_eq!(first["runs_unrecorded"], 10);
+        let second = with_history(invocation("h", "b", 60, 100), Some(&first));
+        let hosts: Vec<&str> = second["invocations"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|i| i["host"].as_str().unwrap())
+            .collect();
+        assert_eq!(hosts, ["a", "b"]);
+        assert_eq!(second["runs_unrecorded"], 10);
+    }
+
+    #[test]
+    fn an_older_manifest_gives_its_own_invocation_and_another_sweeps_none() {
+        let old = invocation("h", "a", 40, 40);
+        let next = with_history(invocation("h", "b", 60, 100), Some(&old));
+        assert_eq!(next["invocations"].as_array().unwrap().len(), 2);
+        assert_eq!(next["runs_unrecorded"], 0);
+        let foreign = with_history(invocation("other", "b", 60, 100), Some(&old));
+        assert_eq!(foreign["invocations"].as_array().unwrap().len(), 1);
+        assert_eq!(foreign["runs_unrecorded"], 40);
+    }
 }
