@@ -17,10 +17,11 @@ use srl::env::gridworld::{GridMap, GridWorld};
 use srl::env::lanes::Isa;
 use srl::seed::{RunSeeds, stable_key};
 use srl::supervisor::WaypointSet;
+use srl::train::grid::lanes::{GridLaneControl, GridLaneRun, run_grid_lanes_on};
 use srl::train::lanes::{LaneControl, LaneRun, run_lanes_on};
 use srl::train::{
-    Bootstrap, CartPoleEpisode, CartPoleOutcome, CartPoleTask, CartPoleTraining, GridTraining,
-    Streams,
+    Bootstrap, CartPoleEpisode, CartPoleOutcome, CartPoleTask, CartPoleTraining, GridEpisode,
+    GridOutcome, GridTraining, Streams,
 };
 
 /// Runs `episode` on fresh learners (a new one every `episodes_per_learner`) until `iters`
@@ -86,6 +87,89 @@ fn gridworld(c: &mut Criterion) {
         });
     }
     group.finish();
+}
+
+/// Grid-world trainings in lanes (train/grid/lanes.rs), eight at a time on AVX2, one after the
+/// other by the scalar code on the baseline instruction set: time per training step of whole
+/// 150-episode trainings, with the greedy evaluation after every episode (its exact shortcuts
+/// on, as in a sweep) and without (`eval_max_steps = 0`: the training step alone, comparable
+/// with `gridworld_step`).
+fn gridworld_lanes(c: &mut Criterion) {
+    let map = GridMap::paper();
+    let advice = WaypointSet::paper()
+        .advice_table(&map)
+        .expect("paper waypoints fit");
+    let world = GridWorld::new(map);
+    let mut group = c.benchmark_group("gridworld_lanes");
+    group.throughput(Throughput::Elements(1));
+    for (name, fraction, table) in [
+        ("unsupervised", 0.0, &[][..]),
+        ("waypoints_f1", 1.0, &advice[..]),
+    ] {
+        for (label, eval_max_steps) in [("with_evaluation", 200), ("training_only", 0)] {
+            let training = GridTraining {
+                world: &world,
+                advice: table,
+                agent: AgentParams::GRIDWORLD,
+                supervisor_fraction: fraction,
+                episodes: 150,
+                max_steps: 10_000,
+                eval_max_steps,
+                bootstrap: Bootstrap::AdviceConsistent,
+                advice_episodes: None,
+                streams: Streams::PerRun,
+                evaluation_shortcuts: true,
+            };
+            let key = stable_key(name);
+            for isa in Isa::available() {
+                group.bench_function(format!("{name}/{label}/{isa:?}"), |b| {
+                    b.iter_custom(|iters| {
+                        let mut control = GridBudget {
+                            training: &training,
+                            key,
+                            runs: 0,
+                            steps: 0,
+                            budget: iters,
+                        };
+                        let start = Instant::now();
+                        run_grid_lanes_on(isa, &mut control);
+                        let elapsed = start.elapsed();
+                        Duration::from_secs_f64(
+                            elapsed.as_secs_f64() * iters as f64 / control.steps as f64,
+                        )
+                    })
+                });
+            }
+        }
+    }
+    group.finish();
+}
+
+/// Hands out fresh grid runs and asks the lanes to stop once `budget` training steps were taken.
+struct GridBudget<'t, 'a> {
+    training: &'t GridTraining<'a>,
+    key: u64,
+    runs: u64,
+    steps: u64,
+    budget: u64,
+}
+
+impl<'t, 'a> GridLaneControl<'t, 'a> for GridBudget<'t, 'a> {
+    fn next_run(&mut self) -> Option<GridLaneRun<'t, 'a>> {
+        self.runs += 1;
+        Some((
+            self.runs,
+            self.training,
+            RunSeeds::derive(7, self.runs, self.key),
+        ))
+    }
+    fn abandoned(&self) -> bool {
+        self.steps >= self.budget
+    }
+    fn episode(&mut self, _: u64, episode: &GridEpisode) {
+        self.steps += u64::from(episode.steps);
+    }
+    fn finished(&mut self, _: u64, _: GridOutcome, _: &[[f64; 4]]) {}
 }
 
 /// Whole trainings of the reference grid experiment (150 episodes, the greedy evaluation after each),
@@ -266,6 +350,6 @@ impl<'t, 'a> LaneControl<'t, 'a> for StepBudget<'t, 'a> {
 criterion_group! {
     name = benches;
     config = Criterion::default().measurement_time(Duration::from_secs(4)).warm_up_time(Duration::from_secs(1));
-    targets = gridworld, gridworld_training, cartpole
+    targets = gridworld, gridworld_lanes, gridworld_training, cartpole
 }
 criterion_main!(benches);

@@ -95,11 +95,16 @@ impl RunSeeds {
     /// With it, two runs of one replicate draw the same numbers at the start of every episode,
     /// however far apart the earlier episodes took them (an alternative pairing scheme).
     pub fn episode_rng(&self, stream: Stream, episode: u32) -> SrlRng {
-        let base = self.rng_seed(stream);
-        SrlRng::seed_from_u64(mix(base, u64::from(episode)))
+        SrlRng::seed_from_u64(self.episode_seed(stream, episode))
     }
 
-    fn rng_seed(&self, stream: Stream) -> u64 {
+    /// The seed [`Self::episode_rng`] seeds its generator with.
+    pub fn episode_seed(&self, stream: Stream, episode: u32) -> u64 {
+        mix(self.rng_seed(stream), u64::from(episode))
+    }
+
+    /// The seed [`Self::rng`] seeds its generator with.
+    pub fn rng_seed(&self, stream: Stream) -> u64 {
         match stream {
             Stream::Environment => self.environment,
             Stream::Exploration => self.exploration,
@@ -110,19 +115,48 @@ impl RunSeeds {
 
     /// Builds the generator of one stream.
     pub fn rng(&self, stream: Stream) -> SrlRng {
-        let seed = match stream {
-            Stream::Environment => self.environment,
-            Stream::Exploration => self.exploration,
-            Stream::Supervisor => self.supervisor,
-            Stream::Evaluation => self.evaluation,
-        };
-        SrlRng::seed_from_u64(seed)
+        SrlRng::seed_from_u64(self.rng_seed(stream))
     }
+}
+
+/// The four state words of `SrlRng::seed_from_u64(seed)` (xoshiro256++), for code that runs
+/// the generator's arithmetic itself (the grid-world lanes): rand_xoshiro fills the 32-byte
+/// seed with SplitMix64 words, little-endian, mapping an all-zero seed to SplitMix64(0)'s first
+/// four words. Tested draw for draw against the crate.
+pub fn xoshiro_state(seed: u64) -> [u64; 4] {
+    use rand::Rng;
+    let words = |seed| {
+        let mut splitmix = rand_xoshiro::SplitMix64::seed_from_u64(seed);
+        std::array::from_fn(|_| splitmix.next_u64())
+    };
+    let state: [u64; 4] = words(seed);
+    if state == [0; 4] { words(0) } else { state }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn xoshiro_state_is_the_crates_generator_draw_for_draw() {
+        use rand::Rng;
+        for seed in [0, 1, 7, u64::MAX, 0x9E37_79B9_7F4A_7C15, 123_456_789] {
+            let mut crate_rng = SrlRng::seed_from_u64(seed);
+            // xoshiro256++ by hand from the state words (Blackman and Vigna's reference code).
+            let mut s = xoshiro_state(seed);
+            for _ in 0..1000 {
+                let out = s[0].wrapping_add(s[3]).rotate_left(23).wrapping_add(s[0]);
+                let t = s[1] << 17;
+                s[2] ^= s[0];
+                s[3] ^= s[1];
+                s[1] ^= s[2];
+                s[0] ^= s[3];
+                s[2] ^= t;
+                s[3] = s[3].rotate_left(45);
+                assert_eq!(out, crate_rng.next_u64(), "seed {seed}");
+            }
+        }
+    }
 
     #[test]
     fn splitmix64_matches_published_sequence() {

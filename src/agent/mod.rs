@@ -51,6 +51,11 @@ impl Chance {
         }
     }
 
+    /// The test as an integer: a draw x passes when `x >> 11` is below it.
+    pub fn threshold(self) -> u64 {
+        self.threshold
+    }
+
     /// One draw: true with probability p.
     #[inline]
     pub fn sample<R: Rng + ?Sized>(self, rng: &mut R) -> bool {
@@ -86,6 +91,18 @@ fn tie_break<R: Rng + ?Sized, const A: usize>(
         }
     }
     unreachable!("the k-th tie exists")
+}
+
+/// The greedy action of one row, ties broken by lowest index (evaluation).
+#[inline]
+pub fn greedy_first<const A: usize>(row: &[f64; A]) -> usize {
+    let mut pick = 0;
+    for a in 1..A {
+        if row[a] > row[pick] {
+            pick = a;
+        }
+    }
+    pick
 }
 
 /// A Q-table with `A` actions per state, stored as one contiguous row per state.
@@ -126,17 +143,15 @@ impl<const A: usize> QTable<A> {
         row[1..].iter().fold(row[0], |m, &v| larger(m, v))
     }
 
+    /// Every row, state by state.
+    pub fn rows(&self) -> &[[f64; A]] {
+        &self.rows
+    }
+
     /// The greedy action, ties broken by lowest index (evaluation).
     #[inline]
     pub fn greedy_first(&self, state: usize) -> usize {
-        let row = &self.rows[state];
-        let mut pick = 0;
-        for a in 1..A {
-            if row[a] > row[pick] {
-                pick = a;
-            }
-        }
-        pick
+        greedy_first(&self.rows[state])
     }
 
     /// The greedy action, ties broken uniformly at random (training). Draws from `rng` only when

@@ -442,6 +442,12 @@ impl GridWorld {
         self.optimal_length
     }
 
+    /// The transition and reward tables [`Self::step`] reads, indexed by
+    /// `state * N_ACTIONS + action`.
+    pub fn tables(&self) -> (&[u32], &[f64]) {
+        (&self.next_state, &self.reward)
+    }
+
     /// One transition: `(next state, reward, terminal)`.
     #[inline]
     pub fn step(&self, state: usize, action: usize) -> (usize, f64, bool) {

@@ -5,8 +5,6 @@
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 
-use rayon::prelude::*;
-
 use crate::error::{Error, Result};
 use crate::spec::canonical;
 
@@ -106,41 +104,34 @@ pub fn execute(
         true
     };
     pool.install(|| {
-        if experiment.is_cartpole() {
-            // Each worker trains its runs in vector lanes, taking the next pending run whenever
-            // a lane is free.
-            let trainings = experiment.cartpole_trainings();
-            let cursor = AtomicUsize::new(0);
-            rayon::scope(|scope| {
-                for _ in 0..jobs {
-                    scope.spawn(|_| {
-                        let mut taken = 0u64;
-                        let mut written = 0u64;
-                        let mut next = || {
-                            let id = *pending.get(cursor.fetch_add(1, Ordering::Relaxed))?;
-                            start(id).then(|| {
-                                taken += 1;
-                                id
-                            })
-                        };
-                        let mut done_one = |run| written += u64::from(write(run));
-                        experiment.run_lanes(&trainings, &mut next, &flags.abandon, &mut done_one);
-                        // Runs dropped (abandoned, or their write failed) are no longer in flight.
-                        started.fetch_sub(taken - written, Ordering::Relaxed);
-                    });
-                }
-            });
-        } else {
-            pending.par_iter().for_each(|&id| {
-                if !start(id) {
-                    return;
-                }
-                let written = experiment.run(id, &flags.abandon).is_some_and(&write);
-                if !written {
-                    started.fetch_sub(1, Ordering::Relaxed);
-                }
-            });
-        }
+        // Each worker trains its runs in lanes, taking the next pending run whenever a lane is
+        // free.
+        let cartpole = experiment.cartpole_trainings();
+        let grid = experiment.grid_trainings();
+        let cursor = AtomicUsize::new(0);
+        rayon::scope(|scope| {
+            for _ in 0..jobs {
+                scope.spawn(|_| {
+                    let mut taken = 0u64;
+                    let mut written = 0u64;
+                    let mut next = || {
+                        let id = *pending.get(cursor.fetch_add(1, Ordering::Relaxed))?;
+                        start(id).then(|| {
+                            taken += 1;
+                            id
+                        })
+                    };
+                    let mut done_one = |run| written += u64::from(write(run));
+                    if experiment.is_cartpole() {
+                        experiment.run_lanes(&cartpole, &mut next, &flags.abandon, &mut done_one);
+                    } else {
+                        experiment.run_grid_lanes(&grid, &mut next, &flags.abandon, &mut done_one);
+                    }
+                    // Runs dropped (abandoned, or their write failed) are no longer in flight.
+                    started.fetch_sub(taken - written, Ordering::Relaxed);
+                });
+            }
+        });
     });
     if let Some(e) = write_error.into_inner().expect("error lock") {
         return Err(Error::io(format!("appending to {}", path.display()), e));

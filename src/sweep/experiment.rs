@@ -12,9 +12,11 @@ use crate::env::gridworld::GridWorld;
 use crate::error::Diagnostics;
 use crate::seed::{RunSeeds, stable_key};
 use crate::spec::{Spec, Task};
+use crate::train::grid::lanes::{GridLaneControl, GridLaneRun, run_grid_lanes};
 use crate::train::lanes::{LaneControl, LaneRun, run_lanes};
 use crate::train::{
-    CartPoleEpisode, CartPoleOutcome, CartPoleTask, CartPoleTraining, GridEpisode, GridTraining,
+    CartPoleEpisode, CartPoleOutcome, CartPoleTask, CartPoleTraining, GridEpisode, GridOutcome,
+    GridTraining,
 };
 
 use super::cell::{Cell, expand};
@@ -450,6 +452,42 @@ impl Experiment {
             .collect()
     }
 
+    /// The grid-world training of every cell, in cell order (empty for the cart-pole).
+    pub fn grid_trainings(&self) -> Vec<GridTraining<'_>> {
+        // Indexed by cell id, as the cart-pole's.
+        if self.is_cartpole() {
+            return Vec::new();
+        }
+        self.cells
+            .iter()
+            .map(|cell| {
+                self.grid_training(cell)
+                    .expect("every cell of a grid experiment has its training")
+            })
+            .collect()
+    }
+
+    /// Runs grid-world runs as [`Self::run`] does, in lanes ([`run_grid_lanes`], the same
+    /// results): each run id `next` hands out, until it hands out none, each finished run to
+    /// `done`. `trainings` is [`Self::grid_trainings`]. Returns `false` when `abandon` was set
+    /// (the runs in flight were dropped).
+    pub fn run_grid_lanes(
+        &self,
+        trainings: &[GridTraining<'_>],
+        next: &mut dyn FnMut() -> Option<u64>,
+        abandon: &AtomicBool,
+        done: &mut dyn FnMut(FinishedRun),
+    ) -> bool {
+        run_grid_lanes(&mut GridLaneRuns {
+            experiment: self,
+            trainings,
+            next,
+            curves: BTreeMap::new(),
+            abandon,
+            done,
+        })
+    }
+
     /// Runs cart-pole runs as [`Self::run`] does, [`LANES`](crate::env::lanes::LANES) at a time
     /// in vector lanes ([`run_lanes`], the same results): each run id `next` hands out, until
     /// it hands out none, each finished run to `done`. `trainings` is
@@ -552,6 +590,51 @@ impl<'e, 'b> LaneControl<'e, 'b> for LaneRuns<'e, '_, 'b> {
             record: replay.record,
             curves: curves.into_iter().map(CurveAccumulator::finish).collect(),
             impulse_trace: replay.impulse_trace,
+        });
+    }
+}
+
+/// The sweep's side of the grid-world lanes, as [`LaneRuns`] is the cart-pole's.
+struct GridLaneRuns<'e, 'c, 'b> {
+    experiment: &'e Experiment,
+    trainings: &'e [GridTraining<'b>],
+    next: &'c mut dyn FnMut() -> Option<u64>,
+    curves: BTreeMap<u64, Vec<CurveAccumulator>>,
+    abandon: &'c AtomicBool,
+    done: &'c mut dyn FnMut(FinishedRun),
+}
+
+impl<'e, 'b> GridLaneControl<'e, 'b> for GridLaneRuns<'e, '_, 'b> {
+    fn next_run(&mut self) -> Option<GridLaneRun<'e, 'b>> {
+        let id = (self.next)()?;
+        let e = self.experiment;
+        let (cell, replicate) = e.locate(id);
+        self.curves.insert(id, e.curve_accumulators());
+        Some((id, &self.trainings[cell.id], e.seeds(cell, replicate)))
+    }
+
+    fn abandoned(&self) -> bool {
+        self.abandon.load(Ordering::Relaxed)
+    }
+
+    fn episode(&mut self, run: u64, episode: &GridEpisode) {
+        let curves = self.curves.get_mut(&run).expect("a started run");
+        fold_episode(curves, Episode::Grid(episode));
+    }
+
+    fn finished(&mut self, run: u64, outcome: GridOutcome, _: &[[f64; 4]]) {
+        let e = self.experiment;
+        let (cell, replicate) = e.locate(run);
+        let seeds = e.seeds(cell, replicate);
+        let mut record = e.blank_record(cell, replicate, &seeds);
+        record.e_conv = outcome.e_conv;
+        record.e_find = outcome.e_find;
+        record.total_steps = outcome.total_steps;
+        let curves = self.curves.remove(&run).expect("a started run");
+        (self.done)(FinishedRun {
+            record,
+            curves: curves.into_iter().map(CurveAccumulator::finish).collect(),
+            impulse_trace: None,
         });
     }
 }

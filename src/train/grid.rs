@@ -2,10 +2,12 @@
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use crate::agent::{AgentParams, Chance, QTable};
+use crate::agent::{AgentParams, Chance, QTable, greedy_first};
 use crate::env::gridworld::{GridWorld, N_ACTIONS};
 use crate::seed::{RunSeeds, SrlRng, Stream};
 use crate::supervisor::{NO_ADVICE, follows_advice};
+
+pub mod lanes;
 
 /// Tracks "first evaluation from which every later one succeeds" and "first success".
 #[derive(Debug, Clone, Copy, Default)]
@@ -14,7 +16,24 @@ struct ConvergenceTracker {
     streak_start: Option<u32>,
 }
 
+/// What a run reports while it runs: whether to go on, and each episode.
+trait Watch {
+    /// Whether the run is to be dropped (asked before every episode).
+    fn abandoned(&self) -> bool;
+    /// The run finished `episode` (and its evaluation).
+    fn episode(&mut self, episode: &GridEpisode);
+}
+
 impl ConvergenceTracker {
+    /// The run's outcome after `total_steps` training steps.
+    fn outcome(self, total_steps: u64) -> GridOutcome {
+        GridOutcome {
+            e_find: self.first_success,
+            e_conv: self.streak_start,
+            total_steps,
+        }
+    }
+
     fn record(&mut self, episode: u32, success: bool) {
         if success {
             self.first_success.get_or_insert(episode);
@@ -76,13 +95,13 @@ pub struct GridTraining<'a> {
 /// actions along it, so if no update since the last evaluation changed the greedy action of a
 /// state on its path, the next evaluation is the same path — reuse its result.
 #[derive(Debug, Clone)]
-struct EvaluationCache {
+pub(crate) struct EvaluationCache {
     /// States of the last evaluation path, as a bit set.
     path: Vec<u64>,
     /// Its result.
     result: Option<u32>,
     /// Whether an update changed the greedy action of a state on the path since.
-    dirty: bool,
+    pub(crate) dirty: bool,
     /// Whether it was computed with advice (advice can be withdrawn mid-run).
     advised: bool,
     /// States visited by the evaluation in progress.
@@ -90,7 +109,7 @@ struct EvaluationCache {
 }
 
 impl EvaluationCache {
-    fn new(states: usize) -> Self {
+    pub(crate) fn new(states: usize) -> Self {
         let words = states.div_ceil(64);
         EvaluationCache {
             path: vec![0; words],
@@ -102,7 +121,7 @@ impl EvaluationCache {
     }
 
     #[inline]
-    fn on_path(&self, state: usize) -> bool {
+    pub(crate) fn on_path(&self, state: usize) -> bool {
         self.path[state / 64] & (1 << (state % 64)) != 0
     }
 }
@@ -165,9 +184,9 @@ impl<'a> GridTraining<'a> {
 
     /// The evaluation from S with the shortcuts of [`EvaluationCache`]: the same result as
     /// [`Self::evaluate`].
-    fn evaluate_cached(
+    pub(crate) fn evaluate_cached(
         &self,
-        q: &QTable<N_ACTIONS>,
+        q: &[[f64; N_ACTIONS]],
         cache: &mut EvaluationCache,
         advised: bool,
     ) -> Option<u32> {
@@ -183,7 +202,9 @@ impl<'a> GridTraining<'a> {
                 break; // A cycle: G is never reached.
             }
             cache.visited[word] |= bit;
-            let action = self.advised(state).unwrap_or_else(|| q.greedy_first(state));
+            let action = self
+                .advised(state)
+                .unwrap_or_else(|| greedy_first(&q[state]));
             let (next, _, terminal) = self.world.step(state, action);
             if terminal {
                 result = Some(step);
@@ -219,8 +240,37 @@ impl<'a> GridTraining<'a> {
         &self,
         seeds: &RunSeeds,
         abandon: &AtomicBool,
-        mut on_episode: impl FnMut(&GridEpisode),
+        on_episode: impl FnMut(&GridEpisode),
     ) -> Option<GridOutcome> {
+        struct Flag<'f, F> {
+            abandon: &'f AtomicBool,
+            on_episode: F,
+        }
+        impl<F: FnMut(&GridEpisode)> Watch for Flag<'_, F> {
+            fn abandoned(&self) -> bool {
+                self.abandon.load(Ordering::Relaxed)
+            }
+            fn episode(&mut self, episode: &GridEpisode) {
+                (self.on_episode)(episode)
+            }
+        }
+        self.run_watched(
+            seeds,
+            &mut Flag {
+                abandon,
+                on_episode,
+            },
+        )
+        .map(|(outcome, _)| outcome)
+    }
+
+    /// The run itself: `watch` is asked before every episode whether to go on (`None` when
+    /// not) and told of every episode; returns the outcome and the learned Q-table.
+    fn run_watched(
+        &self,
+        seeds: &RunSeeds,
+        watch: &mut impl Watch,
+    ) -> Option<(GridOutcome, QTable<N_ACTIONS>)> {
         let mut learner = self.learner(seeds);
         let unadvised = self.withdrawn();
         let mut convergence = ConvergenceTracker::default();
@@ -229,7 +279,7 @@ impl<'a> GridTraining<'a> {
             .evaluation_shortcuts
             .then(|| EvaluationCache::new(self.world.n_states()));
         for episode in 1..=self.episodes {
-            if abandon.load(Ordering::Relaxed) {
+            if watch.abandoned() {
                 return None;
             }
             let phase = if self.advising(episode) {
@@ -244,30 +294,35 @@ impl<'a> GridTraining<'a> {
             let (steps, episode_return) = learner.episode_of(phase, cache.as_mut());
             total_steps += u64::from(steps);
             let eval_length = match cache.as_mut() {
-                Some(cache) => phase.evaluate_cached(&learner.q, cache, self.advising(episode)),
+                Some(cache) => {
+                    phase.evaluate_cached(learner.q.rows(), cache, self.advising(episode))
+                }
                 None => phase.evaluate(&learner.q),
             };
             convergence.record(episode, eval_length == Some(self.world.optimal_length()));
-            on_episode(&GridEpisode {
+            watch.episode(&GridEpisode {
                 episode,
                 steps,
                 episode_return,
                 eval_length,
             });
         }
-        Some(GridOutcome {
-            e_find: convergence.first_success,
-            e_conv: convergence.streak_start,
-            total_steps,
-        })
+        Some((convergence.outcome(total_steps), learner.q))
     }
 
     /// The evaluation policy from S: greedy on Q (lowest index on ties), advice taken at advised
     /// states when f > 0. Returns the path length if G is reached within `eval_max_steps`.
     pub fn evaluate(&self, q: &QTable<N_ACTIONS>) -> Option<u32> {
+        self.evaluate_rows(q.rows())
+    }
+
+    /// [`Self::evaluate`] on a Q-table given as its rows.
+    pub(crate) fn evaluate_rows(&self, q: &[[f64; N_ACTIONS]]) -> Option<u32> {
         let mut state = self.world.start();
         for step in 1..=self.eval_max_steps {
-            let action = self.advised(state).unwrap_or_else(|| q.greedy_first(state));
+            let action = self
+                .advised(state)
+                .unwrap_or_else(|| greedy_first(&q[state]));
             let (next, _, terminal) = self.world.step(state, action);
             if terminal {
                 return Some(step);

@@ -1,0 +1,251 @@
+//! The grid world in lanes gives the scalar runs' bits: run by run, episode by episode
+//! (steps, return, evaluation), outcome by outcome and Q-table bit by bit, on every instruction
+//! set the processor has, whatever cells share the lanes.
+
+use std::sync::atomic::AtomicBool;
+
+use srl::agent::AgentParams;
+use srl::env::gridworld::{GridMap, GridWorld};
+use srl::env::lanes::Isa;
+use srl::seed::{RunSeeds, stable_key};
+use srl::supervisor::WaypointSet;
+use srl::train::grid::lanes::{GridLaneControl, GridLaneRun, run_grid_lanes, run_grid_lanes_on};
+use srl::train::{Bootstrap, GridEpisode, GridOutcome, GridTraining, Streams};
+
+/// Hands out runs in order and records what the lanes report.
+struct Recorder<'t, 'a> {
+    runs: Vec<(&'t GridTraining<'a>, RunSeeds)>,
+    next: usize,
+    episodes: Vec<Vec<String>>,
+    outcomes: Vec<Option<(String, Vec<u64>)>>,
+    start_limit: Option<usize>,
+    abandon_after: Option<usize>,
+    episodes_seen: usize,
+}
+
+fn recorder<'t, 'a>(runs: Vec<(&'t GridTraining<'a>, RunSeeds)>) -> Recorder<'t, 'a> {
+    let n = runs.len();
+    Recorder {
+        runs,
+        next: 0,
+        episodes: vec![Vec::new(); n],
+        outcomes: vec![None; n],
+        start_limit: None,
+        abandon_after: None,
+        episodes_seen: 0,
+    }
+}
+
+impl<'t, 'a> GridLaneControl<'t, 'a> for Recorder<'t, 'a> {
+    fn next_run(&mut self) -> Option<GridLaneRun<'t, 'a>> {
+        if self.start_limit.is_some_and(|k| self.next >= k) {
+            return None;
+        }
+        let (training, seeds) = *self.runs.get(self.next)?;
+        self.next += 1;
+        Some((self.next as u64 - 1, training, seeds))
+    }
+    fn abandoned(&self) -> bool {
+        self.abandon_after.is_some_and(|k| self.episodes_seen >= k)
+    }
+    fn episode(&mut self, run: u64, episode: &GridEpisode) {
+        self.episodes_seen += 1;
+        self.episodes[run as usize].push(format!("{episode:?}"));
+    }
+    fn finished(&mut self, run: u64, outcome: GridOutcome, q: &[[f64; 4]]) {
+        let slot = &mut self.outcomes[run as usize];
+        assert!(slot.is_none(), "run {run} finished twice");
+        let bits = q.iter().flat_map(|row| row.map(f64::to_bits)).collect();
+        *slot = Some((format!("{outcome:?}"), bits));
+    }
+}
+
+/// `runs` of the trainings (in turn) one by one through `run_until`, and through the lanes on
+/// every instruction set there is: the same episodes and outcomes, and the same Q-tables on
+/// every instruction set.
+fn assert_lanes_match(trainings: &[&GridTraining<'_>], runs: u64, label: &str) {
+    let runs: Vec<(&GridTraining<'_>, RunSeeds)> = (0..runs)
+        .map(|r| {
+            let t = trainings[r as usize % trainings.len()];
+            (t, RunSeeds::derive(3, r, stable_key(label)))
+        })
+        .collect();
+    let mut scalar = Vec::new();
+    for &(t, s) in &runs {
+        let mut episodes = Vec::new();
+        let outcome = t
+            .run_until(&s, &AtomicBool::new(false), |e| {
+                episodes.push(format!("{e:?}"))
+            })
+            .expect("not abandoned");
+        scalar.push((episodes, format!("{outcome:?}")));
+    }
+    let mut tables: Option<Vec<Vec<u64>>> = None;
+    for isa in Isa::available() {
+        let mut lanes = recorder(runs.clone());
+        assert!(run_grid_lanes_on(isa, &mut lanes));
+        for (r, (episodes, outcome)) in scalar.iter().enumerate() {
+            assert_eq!(
+                &lanes.episodes[r], episodes,
+                "{label} {isa:?}: run {r}'s episodes"
+            );
+            let (lane_outcome, _) = lanes.outcomes[r].as_ref().expect("finished");
+            assert_eq!(lane_outcome, outcome, "{label} {isa:?}: run {r}'s outcome");
+        }
+        let q: Vec<Vec<u64>> = lanes
+            .outcomes
+            .into_iter()
+            .map(|o| o.expect("finished").1)
+            .collect();
+        match &tables {
+            None => tables = Some(q),
+            Some(first) => assert!(first == &q, "{label} {isa:?}: the Q-tables"),
+        }
+    }
+}
+
+fn training<'a>(world: &'a GridWorld, advice: &'a [u8], f: f64) -> GridTraining<'a> {
+    GridTraining {
+        world,
+        advice,
+        agent: AgentParams::GRIDWORLD,
+        supervisor_fraction: f,
+        episodes: 60,
+        max_steps: 10_000,
+        eval_max_steps: 200,
+        bootstrap: Bootstrap::AdviceConsistent,
+        advice_episodes: None,
+        streams: Streams::PerRun,
+        evaluation_shortcuts: true,
+    }
+}
+
+fn paper() -> (GridWorld, Vec<u8>) {
+    let map = GridMap::paper();
+    let advice = WaypointSet::paper()
+        .advice_table(&map)
+        .expect("paper waypoints fit");
+    (GridWorld::new(map), advice)
+}
+
+#[test]
+fn the_paper_cells_in_lanes_are_the_scalar_runs() {
+    let (world, advice) = paper();
+    let unsupervised = training(&world, &[], 0.0);
+    let supervised = training(&world, &advice, 1.0);
+    // Cells side by side in one set of lanes, more runs than lanes so that lanes refill.
+    assert_lanes_match(&[&unsupervised, &supervised], 22, "paper");
+}
+
+#[test]
+fn partial_advice_withdrawal_and_the_plain_max_rule_are_the_scalar_runs() {
+    let (world, advice) = paper();
+    let half = training(&world, &advice, 0.5);
+    let rare = GridTraining {
+        advice_episodes: Some(12),
+        ..training(&world, &advice, 0.2)
+    };
+    let plain = GridTraining {
+        bootstrap: Bootstrap::PlainMax,
+        ..training(&world, &advice, 1.0)
+    };
+    let zero_f = training(&world, &advice, 0.0);
+    assert_lanes_match(&[&half, &rare, &plain, &zero_f], 20, "partial");
+}
+
+#[test]
+fn other_hyperparameters_streams_and_truncation_are_the_scalar_runs() {
+    let (world, advice) = paper();
+    let explorer = GridTraining {
+        agent: AgentParams {
+            epsilon: 1.0,
+            alpha: 0.5,
+            gamma: 0.9,
+            q_init: -0.0,
+        },
+        max_steps: 40,
+        ..training(&world, &advice, 0.7)
+    };
+    let greedy = GridTraining {
+        agent: AgentParams {
+            epsilon: 0.0,
+            q_init: 0.5,
+            ..AgentParams::GRIDWORLD
+        },
+        max_steps: 300,
+        ..training(&world, &[], 0.0)
+    };
+    let per_episode = GridTraining {
+        streams: Streams::PerEpisode,
+        evaluation_shortcuts: false,
+        eval_max_steps: 30,
+        ..training(&world, &advice, 0.5)
+    };
+    let exploring = GridTraining {
+        agent: AgentParams {
+            epsilon: 0.3,
+            ..AgentParams::GRIDWORLD
+        },
+        ..training(&world, &advice, 1.0)
+    };
+    assert_lanes_match(&[&explorer, &greedy, &per_episode, &exploring], 24, "hyper");
+}
+
+#[test]
+fn one_step_episodes_and_zero_episode_budgets_are_run_too() {
+    let (world, advice) = paper();
+    let one_step = GridTraining {
+        max_steps: 1,
+        ..training(&world, &advice, 1.0)
+    };
+    let none = GridTraining {
+        episodes: 0,
+        ..training(&world, &advice, 1.0)
+    };
+    let single = GridTraining {
+        episodes: 1,
+        ..training(&world, &[], 0.0)
+    };
+    assert_lanes_match(&[&one_step, &none, &single], 15, "degenerate");
+}
+
+#[test]
+fn another_map_in_lanes_is_the_scalar_runs() {
+    let map = GridMap::parse("S....\n.##..\n...#.\n.#...\n....G\n").expect("a valid map");
+    let world = GridWorld::new(map);
+    let open = training(&world, &[], 0.0);
+    assert_lanes_match(&[&open], 9, "small");
+}
+
+#[test]
+fn grid_lanes_stop_taking_runs_and_can_be_abandoned() {
+    let (world, advice) = paper();
+    let t = training(&world, &advice, 1.0);
+    let runs: Vec<_> = (0..20).map(|r| (&t, RunSeeds::derive(5, r, 1))).collect();
+    let mut limited = recorder(runs.clone());
+    limited.start_limit = Some(12);
+    assert!(run_grid_lanes(&mut limited));
+    let finished: Vec<usize> = (0..20).filter(|&r| limited.outcomes[r].is_some()).collect();
+    assert_eq!(
+        finished,
+        (0..12).collect::<Vec<_>>(),
+        "every started run finishes"
+    );
+
+    for isa in Isa::available() {
+        let mut abandoned = recorder(runs.clone());
+        abandoned.abandon_after = Some(100);
+        assert!(!run_grid_lanes_on(isa, &mut abandoned));
+        assert_eq!(
+            abandoned.episodes_seen, 100,
+            "{isa:?}: dropped at the next episode"
+        );
+        // One run after the other, the first finished its 60 episodes; side by side, none had.
+        let finished: Vec<usize> = (0..20)
+            .filter(|&r| abandoned.outcomes[r].is_some())
+            .collect();
+        let expected: &[usize] = if isa == Isa::Baseline { &[0] } else { &[] };
+        assert_eq!(finished, expected, "{isa:?}");
+        assert!(finished.iter().all(|&r| abandoned.episodes[r].len() == 60));
+    }
+}
