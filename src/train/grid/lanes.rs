@@ -105,15 +105,10 @@ struct Lane<'t, 'a> {
     q: Vec<[f64; N_ACTIONS]>,
     /// The current state.
     state: usize,
-    /// Steps and return of the episode so far.
-    steps: u32,
-    episode_return: f64,
     /// Advice as taken in this episode (empty when none is given: no supervisor, f = 0 or
     /// withdrawn), and as bootstrapped (empty also under the plain-max rule).
     taken: &'a [u8],
     bootstrapped: &'a [u8],
-    /// Truncation of a training episode.
-    max_steps: u32,
     convergence: ConvergenceTracker,
     total_steps: u64,
     cache: Option<EvaluationCache>,
@@ -126,11 +121,8 @@ impl<'t, 'a> Lane<'t, 'a> {
             episode: 0,
             q: vec![[0.0; N_ACTIONS]; n_states],
             state: start,
-            steps: 0,
-            episode_return: 0.0,
             taken: &[],
             bootstrapped: &[],
-            max_steps: 1,
             convergence: ConvergenceTracker::default(),
             total_steps: 0,
             cache: None,
@@ -149,11 +141,17 @@ impl<'t, 'a> Lane<'t, 'a> {
         };
     }
 
-    /// Ends the episode that just ended: the evaluation, the convergence, the report. Returns
-    /// whether the run goes on to another episode.
-    fn end_episode(&mut self, control: &mut dyn GridLaneControl<'t, 'a>) -> bool {
+    /// Ends the episode that just ended after `steps` steps with return `episode_return`: the
+    /// evaluation, the convergence, the report. Returns whether the run goes on to another
+    /// episode.
+    fn end_episode(
+        &mut self,
+        steps: u32,
+        episode_return: f64,
+        control: &mut dyn GridLaneControl<'t, 'a>,
+    ) -> bool {
         let (id, t, _) = self.run.expect("an active lane");
-        self.total_steps += u64::from(self.steps);
+        self.total_steps += u64::from(steps);
         let advising = t.advising(self.episode);
         let withdrawn;
         let phase = if advising {
@@ -172,8 +170,8 @@ impl<'t, 'a> Lane<'t, 'a> {
             id,
             &GridEpisode {
                 episode: self.episode,
-                steps: self.steps,
-                episode_return: self.episode_return,
+                steps,
+                episode_return,
                 eval_length,
             },
         );
@@ -182,7 +180,6 @@ impl<'t, 'a> Lane<'t, 'a> {
         }
         control.finished(id, self.convergence.outcome(self.total_steps), &self.q);
         self.run = None;
-        self.max_steps = 1;
         false
     }
 }
@@ -214,6 +211,11 @@ mod avx2 {
         epsilon: __m256i,
         alpha: __m256d,
         gamma: __m256d,
+        /// Steps and return of each lane's episode so far, and its truncation less one (an
+        /// idle lane's is 0: it starts over every step).
+        steps: __m256i,
+        returns: __m256d,
+        last_step: __m256i,
         lanes: [Lane<'t, 'a>; 4],
     }
 
@@ -452,6 +454,14 @@ mod avx2 {
         unsafe { q.get_unchecked_mut(s) }
     }
 
+    /// All bits set in lane `l` only.
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    fn lane_mask(l: usize) -> __m256i {
+        let lanes = _mm256_set_epi64x(3, 2, 1, 0);
+        _mm256_cmpeq_epi64(lanes, _mm256_set1_epi64x(l as i64))
+    }
+
     /// An all-bits mask from a flag.
     fn mask(b: bool) -> i64 {
         -i64::from(b)
@@ -472,6 +482,9 @@ mod avx2 {
                 epsilon: zero,
                 alpha: _mm256_setzero_pd(),
                 gamma: _mm256_setzero_pd(),
+                steps: zero,
+                returns: _mm256_setzero_pd(),
+                last_step: zero,
                 lanes: std::array::from_fn(|_| Lane::idle(world.n_states(), world.start())),
             }
         }
@@ -509,7 +522,7 @@ mod avx2 {
             lane.cache = t
                 .evaluation_shortcuts
                 .then(|| EvaluationCache::new(t.world.n_states()));
-            lane.max_steps = t.max_steps;
+            self.last_step = set_lane_i(self.last_step, l, i64::from(t.max_steps) - 1);
             let f = t.supervisor_fraction;
             self.f = set_lane_d(self.f, l, f);
             self.f_whole = set_lane_i(self.f_whole, l, mask(f >= 1.0));
@@ -529,10 +542,26 @@ mod avx2 {
                 let lane = &mut self.lanes[l];
                 control.finished(id, lane.convergence.outcome(0), &lane.q);
                 lane.run = None;
-                lane.max_steps = 1;
+                self.idle(l);
                 return true;
             }
             self.begin(l, 1, control)
+        }
+
+        /// Lane `l` (its run finished) stepping idle: it starts over every step.
+        #[target_feature(enable = "avx2")]
+        fn idle(&mut self, l: usize) {
+            self.last_step = set_lane_i(self.last_step, l, 0);
+            self.refresh_part();
+        }
+
+        /// The steps and return of lane `l`'s episode so far.
+        #[target_feature(enable = "avx2")]
+        fn so_far(&self, l: usize) -> (u32, f64) {
+            (
+                to_array_i(self.steps)[l] as u32,
+                to_array_d(self.returns)[l],
+            )
         }
 
         /// Begins training episode `episode` in lane `l`. Returns `false` when abandoned.
@@ -548,11 +577,15 @@ mod avx2 {
             }
             let (_, t, seeds) = self.lanes[l].run.expect("an active lane");
             let lane = &mut self.lanes[l];
+            let advised_before = !lane.taken.is_empty();
             lane.episode = episode;
             lane.set_advice(t, episode);
             lane.state = t.world.start();
-            lane.steps = 0;
-            lane.episode_return = 0.0;
+            let advised_now = !lane.taken.is_empty();
+            // Zero lane l's steps and return.
+            let others = _mm256_xor_si256(lane_mask(l), _mm256_set1_epi64x(-1));
+            self.steps = _mm256_and_si256(self.steps, others);
+            self.returns = _mm256_and_pd(self.returns, _mm256_castsi256_pd(others));
             if t.streams == Streams::PerEpisode {
                 self.seed(
                     l,
@@ -560,7 +593,9 @@ mod avx2 {
                     seeds.episode_seed(Stream::Supervisor, episode),
                 );
             }
-            self.refresh_part();
+            if episode == 1 || advised_before != advised_now {
+                self.refresh_part();
+            }
             true
         }
 
@@ -653,7 +688,7 @@ mod avx2 {
                 advised_value[l] = there[usize::from(b) % 4];
                 old[l] = here[a];
             }
-            let (r, old) = (from_d(r), from_d(old));
+            let (r, old, terminal) = (from_d(r), from_d(old), from_i(terminal));
             let m = row_max(&transpose(next_rows));
             // Advice-consistent bootstrap: V(s′) = f·Q(s′, advice) + (1 − f)·max Q(s′).
             let consistent = _mm256_add_pd(
@@ -664,7 +699,7 @@ mod avx2 {
             let target = _mm256_blendv_pd(
                 _mm256_add_pd(r, _mm256_mul_pd(self.gamma, value)),
                 r,
-                _mm256_castsi256_pd(from_i(terminal)),
+                _mm256_castsi256_pd(terminal),
             );
             let new = _mm256_add_pd(old, _mm256_mul_pd(self.alpha, _mm256_sub_pd(target, old)));
             // Whether the update changed the greedy action of a state on the last evaluation
@@ -681,8 +716,9 @@ mod avx2 {
                 changed = lane_bits(differs) & watched;
             }
             let new = to_array_d(new);
-            let r = to_array_d(r);
-            let mut ended = 0u32;
+            self.steps = _mm256_add_epi64(self.steps, _mm256_set1_epi64x(1));
+            self.returns = _mm256_add_pd(self.returns, r);
+            let ended = _mm256_or_si256(terminal, _mm256_cmpgt_epi64(self.steps, self.last_step));
             for (l, lane) in self.lanes.iter_mut().enumerate() {
                 let s = lane.state;
                 // SAFETY: s is a state.
@@ -694,13 +730,9 @@ mod avx2 {
                         .expect("a watched lane has a cache")
                         .dirty = true;
                 }
-                lane.steps += 1;
-                lane.episode_return += r[l];
                 lane.state = next[l];
-                let done = terminal[l] != 0 || lane.steps >= lane.max_steps;
-                ended |= u32::from(done) << l;
             }
-            ended
+            lane_bits(ended)
         }
     }
 
@@ -766,20 +798,21 @@ mod avx2 {
                     if ended >> l & 1 == 0 {
                         continue;
                     }
-                    let lane = &mut group.lanes[l];
-                    if lane.run.is_none() {
+                    if group.lanes[l].run.is_none() {
                         // An idle lane steps on its own rows; start it over.
-                        lane.state = world.start();
-                        lane.steps = 0;
+                        group.lanes[l].state = world.start();
+                        group.steps = set_lane_i(group.steps, l, 0);
                         continue;
                     }
-                    if lane.end_episode(control) {
+                    let (steps, episode_return) = group.so_far(l);
+                    let lane = &mut group.lanes[l];
+                    if lane.end_episode(steps, episode_return, control) {
                         let episode = lane.episode + 1;
                         if !group.begin(l, episode, control) {
                             return false;
                         }
                     } else {
-                        group.refresh_part();
+                        group.idle(l);
                     }
                 }
             }
