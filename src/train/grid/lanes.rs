@@ -7,8 +7,9 @@
 //! only in the lanes that draw, so each run consumes its streams exactly as the scalar run
 //! does), finds the greedy action, its ties and the k-th tie without a branch, and computes the
 //! targets and updates four at a time; only the table lookups stay scalar. Each operation is
-//! the scalar one, in the same order, with selects for branches (the maximum of a row is
-//! folded in the scalar order; no fused multiply-add), so every run's episodes, evaluations,
+//! the scalar one, in the same order, with selects for branches (the maximum of a row is taken
+//! as a tree, which can differ only in the sign of a zero that no result depends on; no fused
+//! multiply-add), so every run's episodes, evaluations,
 //! outcome and Q-table are bit for bit those of [`GridTraining::run_until`] (tested in
 //! `tests/grid_lanes.rs`), whatever ran beside it.
 //!
@@ -296,15 +297,16 @@ mod avx2 {
         ]
     }
 
-    /// max Q(s, ·) per lane, folded in the scalar order ([`QTable::max`](crate::agent::QTable::max):
-    /// `larger(m, v)` is `v > m ? v : m`, which is `max_pd(v, m)`), so even the sign of a zero
-    /// is the scalar's.
+    /// max Q(s, ·) per lane, as a tree (two levels instead of the scalar fold's three: it is on
+    /// the tick's critical path, 9.9 → 9.3 ns). It equals the scalar
+    /// [`QTable::max`](crate::agent::QTable::max) but possibly in the sign of a zero (a row holding
+    /// both −0 and +0), which no result can tell: the maximum is only compared for equality
+    /// (−0 == +0) or enters a target r + γ·V, and r + γ·(±0) is r for every reward (none is −0),
+    /// as f·Q + (1 − f)·(±0) is f·Q + 0 up to the same sign.
     #[target_feature(enable = "avx2")]
     #[inline]
     fn row_max(c: &[__m256d; 4]) -> __m256d {
-        let m = _mm256_max_pd(c[1], c[0]);
-        let m = _mm256_max_pd(c[2], m);
-        _mm256_max_pd(c[3], m)
+        _mm256_max_pd(_mm256_max_pd(c[1], c[0]), _mm256_max_pd(c[3], c[2]))
     }
 
     /// Per lane, whether each action's value equals `best` (all bits set where it does).
