@@ -379,22 +379,20 @@ impl Experiment {
         mut on_episode: impl FnMut(Episode<'_>),
     ) -> Option<Replay> {
         let seeds = self.seeds(cell, replicate);
-        let mut record = self.blank_record(cell, replicate, &seeds);
-        let (policy, impulse_trace) = (None, None);
+        let record = self.blank_record(cell, replicate, &seeds);
         if let Some(training) = self.grid_training(cell) {
             let outcome = training.run_until(&seeds, abandon, |e| on_episode(Episode::Grid(e)))?;
-            record.e_conv = outcome.e_conv;
-            record.e_find = outcome.e_find;
-            record.total_steps = outcome.total_steps;
-        } else if let Some(training) = self.cartpole_training(cell) {
+            return Some(grid_replay(record, outcome));
+        }
+        if let Some(training) = self.cartpole_training(cell) {
             let (outcome, q) =
                 training.run_until(&seeds, abandon, |e| on_episode(Episode::CartPole(e)))?;
             return Some(cartpole_replay(record, outcome, q));
         }
         Some(Replay {
             record,
-            policy,
-            impulse_trace,
+            policy: None,
+            impulse_trace: None,
         })
     }
 
@@ -478,7 +476,7 @@ impl Experiment {
         abandon: &AtomicBool,
         done: &mut dyn FnMut(FinishedRun),
     ) -> bool {
-        run_grid_lanes(&mut GridLaneRuns {
+        run_grid_lanes(&mut LaneRuns {
             experiment: self,
             trainings,
             next,
@@ -525,6 +523,18 @@ fn fold_episode(curves: &mut [CurveAccumulator], episode: Episode<'_>) {
     }
 }
 
+/// The replay of a finished grid-world training: `record` with the outcome's metrics.
+fn grid_replay(mut record: RunRecord, outcome: GridOutcome) -> Replay {
+    record.e_conv = outcome.e_conv;
+    record.e_find = outcome.e_find;
+    record.total_steps = outcome.total_steps;
+    Replay {
+        record,
+        policy: None,
+        impulse_trace: None,
+    }
+}
+
 /// The replay of a finished cart-pole training: `record` with the outcome's metrics.
 fn cartpole_replay(mut record: RunRecord, outcome: CartPoleOutcome, q: QTable<3>) -> Replay {
     record.e_conv = outcome.e_conv;
@@ -551,19 +561,20 @@ fn cartpole_replay(mut record: RunRecord, outcome: CartPoleOutcome, q: QTable<3>
     }
 }
 
-/// The sweep's side of the lanes: the runs to do, their curves while they run, and the
-/// caller's callbacks.
-struct LaneRuns<'e, 'c, 'b> {
+/// The sweep's side of the lanes (of either world, trainings of type `T`): the runs to do,
+/// their curves while they run, and the caller's callbacks.
+struct LaneRuns<'e, 'c, T> {
     experiment: &'e Experiment,
-    trainings: &'e [CartPoleTraining<'b>],
+    trainings: &'e [T],
     next: &'c mut dyn FnMut() -> Option<u64>,
     curves: BTreeMap<u64, Vec<CurveAccumulator>>,
     abandon: &'c AtomicBool,
     done: &'c mut dyn FnMut(FinishedRun),
 }
 
-impl<'e, 'b> LaneControl<'e, 'b> for LaneRuns<'e, '_, 'b> {
-    fn next_run(&mut self) -> Option<LaneRun<'e, 'b>> {
+impl<'e, T> LaneRuns<'e, '_, T> {
+    /// The next run: its id, its cell's training and its seeds, its curves started.
+    fn next_run(&mut self) -> Option<(u64, &'e T, RunSeeds)> {
         let id = (self.next)()?;
         let e = self.experiment;
         let (cell, replicate) = e.locate(id);
@@ -575,16 +586,17 @@ impl<'e, 'b> LaneControl<'e, 'b> for LaneRuns<'e, '_, 'b> {
         self.abandon.load(Ordering::Relaxed)
     }
 
-    fn episode(&mut self, run: u64, episode: &CartPoleEpisode) {
+    fn episode(&mut self, run: u64, episode: Episode<'_>) {
         let curves = self.curves.get_mut(&run).expect("a started run");
-        fold_episode(curves, Episode::CartPole(episode));
+        fold_episode(curves, episode);
     }
 
-    fn finished(&mut self, run: u64, outcome: CartPoleOutcome, q: QTable<3>) {
+    /// Run `run` finished: `fill` completes its blank record; the replay goes to `done`.
+    fn finished(&mut self, run: u64, fill: impl FnOnce(RunRecord) -> Replay) {
         let e = self.experiment;
         let (cell, replicate) = e.locate(run);
         let seeds = e.seeds(cell, replicate);
-        let replay = cartpole_replay(e.blank_record(cell, replicate, &seeds), outcome, q);
+        let replay = fill(e.blank_record(cell, replicate, &seeds));
         let curves = self.curves.remove(&run).expect("a started run");
         (self.done)(FinishedRun {
             record: replay.record,
@@ -594,47 +606,38 @@ impl<'e, 'b> LaneControl<'e, 'b> for LaneRuns<'e, '_, 'b> {
     }
 }
 
-/// The sweep's side of the grid-world lanes, as [`LaneRuns`] is the cart-pole's.
-struct GridLaneRuns<'e, 'c, 'b> {
-    experiment: &'e Experiment,
-    trainings: &'e [GridTraining<'b>],
-    next: &'c mut dyn FnMut() -> Option<u64>,
-    curves: BTreeMap<u64, Vec<CurveAccumulator>>,
-    abandon: &'c AtomicBool,
-    done: &'c mut dyn FnMut(FinishedRun),
-}
-
-impl<'e, 'b> GridLaneControl<'e, 'b> for GridLaneRuns<'e, '_, 'b> {
-    fn next_run(&mut self) -> Option<GridLaneRun<'e, 'b>> {
-        let id = (self.next)()?;
-        let e = self.experiment;
-        let (cell, replicate) = e.locate(id);
-        self.curves.insert(id, e.curve_accumulators());
-        Some((id, &self.trainings[cell.id], e.seeds(cell, replicate)))
+impl<'e, 'b> LaneControl<'e, 'b> for LaneRuns<'e, '_, CartPoleTraining<'b>> {
+    fn next_run(&mut self) -> Option<LaneRun<'e, 'b>> {
+        LaneRuns::next_run(self)
     }
 
     fn abandoned(&self) -> bool {
-        self.abandon.load(Ordering::Relaxed)
+        LaneRuns::abandoned(self)
+    }
+
+    fn episode(&mut self, run: u64, episode: &CartPoleEpisode) {
+        LaneRuns::episode(self, run, Episode::CartPole(episode));
+    }
+
+    fn finished(&mut self, run: u64, outcome: CartPoleOutcome, q: QTable<3>) {
+        LaneRuns::finished(self, run, |record| cartpole_replay(record, outcome, q));
+    }
+}
+
+impl<'e, 'b> GridLaneControl<'e, 'b> for LaneRuns<'e, '_, GridTraining<'b>> {
+    fn next_run(&mut self) -> Option<GridLaneRun<'e, 'b>> {
+        LaneRuns::next_run(self)
+    }
+
+    fn abandoned(&self) -> bool {
+        LaneRuns::abandoned(self)
     }
 
     fn episode(&mut self, run: u64, episode: &GridEpisode) {
-        let curves = self.curves.get_mut(&run).expect("a started run");
-        fold_episode(curves, Episode::Grid(episode));
+        LaneRuns::episode(self, run, Episode::Grid(episode));
     }
 
     fn finished(&mut self, run: u64, outcome: GridOutcome, _: &[[f64; 4]]) {
-        let e = self.experiment;
-        let (cell, replicate) = e.locate(run);
-        let seeds = e.seeds(cell, replicate);
-        let mut record = e.blank_record(cell, replicate, &seeds);
-        record.e_conv = outcome.e_conv;
-        record.e_find = outcome.e_find;
-        record.total_steps = outcome.total_steps;
-        let curves = self.curves.remove(&run).expect("a started run");
-        (self.done)(FinishedRun {
-            record,
-            curves: curves.into_iter().map(CurveAccumulator::finish).collect(),
-            impulse_trace: None,
-        });
+        LaneRuns::finished(self, run, |record| grid_replay(record, outcome));
     }
 }
