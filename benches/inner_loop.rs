@@ -124,52 +124,15 @@ fn gridworld_lanes(c: &mut Criterion) {
             for isa in Isa::available() {
                 group.bench_function(format!("{name}/{label}/{isa:?}"), |b| {
                     b.iter_custom(|iters| {
-                        let mut control = GridBudget {
-                            training: &training,
-                            key,
-                            runs: 0,
-                            steps: 0,
-                            budget: iters,
-                        };
-                        let start = Instant::now();
-                        run_grid_lanes_on(isa, &mut control);
-                        let elapsed = start.elapsed();
-                        Duration::from_secs_f64(
-                            elapsed.as_secs_f64() * iters as f64 / control.steps as f64,
-                        )
+                        time_lanes(&training, key, iters, |control| {
+                            run_grid_lanes_on(isa, control);
+                        })
                     })
                 });
             }
         }
     }
     group.finish();
-}
-
-/// Hands out fresh grid runs and asks the lanes to stop once `budget` training steps were taken.
-struct GridBudget<'t, 'a> {
-    training: &'t GridTraining<'a>,
-    key: u64,
-    runs: u64,
-    steps: u64,
-    budget: u64,
-}
-
-impl<'t, 'a> GridLaneControl<'t, 'a> for GridBudget<'t, 'a> {
-    fn next_run(&mut self) -> Option<GridLaneRun<'t, 'a>> {
-        self.runs += 1;
-        Some((
-            self.runs,
-            self.training,
-            RunSeeds::derive(7, self.runs, self.key),
-        ))
-    }
-    fn abandoned(&self) -> bool {
-        self.steps >= self.budget
-    }
-    fn episode(&mut self, _: u64, episode: &GridEpisode) {
-        self.steps += u64::from(episode.steps);
-    }
-    fn finished(&mut self, _: u64, _: GridOutcome, _: &[[f64; 4]]) {}
 }
 
 /// Whole trainings of the reference grid experiment (150 episodes, the greedy evaluation after each),
@@ -281,19 +244,9 @@ fn cartpole(c: &mut Criterion) {
         for isa in Isa::available() {
             group.bench_function(format!("{name}/{isa:?}"), |b| {
                 b.iter_custom(|iters| {
-                    let mut control = StepBudget {
-                        training: &training,
-                        key,
-                        runs: 0,
-                        steps: 0,
-                        budget: iters,
-                    };
-                    let start = Instant::now();
-                    run_lanes_on(isa, &mut control);
-                    let elapsed = start.elapsed();
-                    Duration::from_secs_f64(
-                        elapsed.as_secs_f64() * iters as f64 / control.steps as f64,
-                    )
+                    time_lanes(&training, key, iters, |control| {
+                        run_lanes_on(isa, control);
+                    })
                 })
             });
         }
@@ -319,24 +272,51 @@ fn cartpole(c: &mut Criterion) {
     group.finish();
 }
 
-/// Hands out fresh runs of `training` and asks the lanes to stop once `budget` training steps
-/// were taken.
-struct StepBudget<'t, 'a> {
-    training: &'t CartPoleTraining<'a>,
+/// Hands out fresh runs of `training` (of either world) and asks the lanes to stop once
+/// `budget` training steps were taken.
+struct StepBudget<'t, T> {
+    training: &'t T,
     key: u64,
     runs: u64,
     steps: u64,
     budget: u64,
 }
 
-impl<'t, 'a> LaneControl<'t, 'a> for StepBudget<'t, 'a> {
-    fn next_run(&mut self) -> Option<LaneRun<'t, 'a>> {
+impl<'t, T> StepBudget<'t, T> {
+    fn next(&mut self) -> (u64, &'t T, RunSeeds) {
         self.runs += 1;
-        Some((
+        (
             self.runs,
             self.training,
             RunSeeds::derive(7, self.runs, self.key),
-        ))
+        )
+    }
+}
+
+/// Runs `run` on a fresh [`StepBudget`] of `iters` steps; returns its time scaled to exactly
+/// `iters` steps.
+fn time_lanes<'t, T>(
+    training: &'t T,
+    key: u64,
+    iters: u64,
+    run: impl FnOnce(&mut StepBudget<'t, T>),
+) -> Duration {
+    let mut control = StepBudget {
+        training,
+        key,
+        runs: 0,
+        steps: 0,
+        budget: iters,
+    };
+    let start = Instant::now();
+    run(&mut control);
+    let elapsed = start.elapsed();
+    Duration::from_secs_f64(elapsed.as_secs_f64() * iters as f64 / control.steps as f64)
+}
+
+impl<'t, 'a> LaneControl<'t, 'a> for StepBudget<'t, CartPoleTraining<'a>> {
+    fn next_run(&mut self) -> Option<LaneRun<'t, 'a>> {
+        Some(self.next())
     }
     fn abandoned(&self) -> bool {
         self.steps >= self.budget
@@ -345,6 +325,19 @@ impl<'t, 'a> LaneControl<'t, 'a> for StepBudget<'t, 'a> {
         self.steps += u64::from(episode.training.steps);
     }
     fn finished(&mut self, _: u64, _: CartPoleOutcome, _: QTable<3>) {}
+}
+
+impl<'t, 'a> GridLaneControl<'t, 'a> for StepBudget<'t, GridTraining<'a>> {
+    fn next_run(&mut self) -> Option<GridLaneRun<'t, 'a>> {
+        Some(self.next())
+    }
+    fn abandoned(&self) -> bool {
+        self.steps >= self.budget
+    }
+    fn episode(&mut self, _: u64, episode: &GridEpisode) {
+        self.steps += u64::from(episode.steps);
+    }
+    fn finished(&mut self, _: u64, _: GridOutcome, _: &[[f64; 4]]) {}
 }
 
 criterion_group! {

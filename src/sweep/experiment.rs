@@ -476,14 +476,7 @@ impl Experiment {
         abandon: &AtomicBool,
         done: &mut dyn FnMut(FinishedRun),
     ) -> bool {
-        run_grid_lanes(&mut LaneRuns {
-            experiment: self,
-            trainings,
-            next,
-            curves: BTreeMap::new(),
-            abandon,
-            done,
-        })
+        run_grid_lanes(&mut LaneRuns::new(self, trainings, next, abandon, done))
     }
 
     /// Runs cart-pole runs as [`Self::run`] does, [`LANES`](crate::env::lanes::LANES) at a time
@@ -498,14 +491,7 @@ impl Experiment {
         abandon: &AtomicBool,
         done: &mut dyn FnMut(FinishedRun),
     ) -> bool {
-        run_lanes(&mut LaneRuns {
-            experiment: self,
-            trainings,
-            next,
-            curves: BTreeMap::new(),
-            abandon,
-            done,
-        })
+        run_lanes(&mut LaneRuns::new(self, trainings, next, abandon, done))
     }
 }
 
@@ -572,7 +558,24 @@ struct LaneRuns<'e, 'c, T> {
     done: &'c mut dyn FnMut(FinishedRun),
 }
 
-impl<'e, T> LaneRuns<'e, '_, T> {
+impl<'e, 'c, T> LaneRuns<'e, 'c, T> {
+    fn new(
+        experiment: &'e Experiment,
+        trainings: &'e [T],
+        next: &'c mut dyn FnMut() -> Option<u64>,
+        abandon: &'c AtomicBool,
+        done: &'c mut dyn FnMut(FinishedRun),
+    ) -> Self {
+        LaneRuns {
+            experiment,
+            trainings,
+            next,
+            curves: BTreeMap::new(),
+            abandon,
+            done,
+        }
+    }
+
     /// The next run: its id, its cell's training and its seeds, its curves started.
     fn next_run(&mut self) -> Option<(u64, &'e T, RunSeeds)> {
         let id = (self.next)()?;
