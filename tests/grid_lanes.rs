@@ -218,6 +218,32 @@ fn another_map_in_lanes_is_the_scalar_runs() {
 }
 
 #[test]
+fn lanes_refilled_with_other_advice_tables_and_a_short_one_are_the_scalar_runs() {
+    // The lanes copy each run's advice into their own tables: runs that alternate between
+    // two tables of the same length, one table that covers only the first states (the
+    // others get no advice) and one run without advice must each see their own.
+    let (world, advice) = paper();
+    let every: Vec<u8> = (0..world.n_states()).map(|s| (s * 7 % 4) as u8).collect();
+    let short = &advice[..world.n_states() / 2];
+    let paper_half = training(&world, &advice, 0.5);
+    let every_third = training(&world, &every, 0.3);
+    let shortened = training(&world, short, 1.0);
+    let none = training(&world, &[], 0.0);
+    assert!(
+        advice[world.n_states() / 2..]
+            .iter()
+            .any(|&a| a != srl::supervisor::NO_ADVICE),
+        "the short table leaves out some waypoints"
+    );
+    assert_lanes_match(&[&paper_half, &every_third], 24, "two tables");
+    assert_lanes_match(
+        &[&paper_half, &every_third, &shortened, &paper_half, &none],
+        23,
+        "tables",
+    );
+}
+
+#[test]
 fn grid_lanes_stop_taking_runs_and_can_be_abandoned() {
     let (world, advice) = paper();
     let t = training(&world, &advice, 1.0);

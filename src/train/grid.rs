@@ -120,6 +120,11 @@ impl EvaluationCache {
         }
     }
 
+    /// The states of the last evaluation path, as a bit set of `states.div_ceil(64)` words.
+    pub(crate) fn path(&self) -> &[u64] {
+        &self.path
+    }
+
     #[inline]
     pub(crate) fn on_path(&self, state: usize) -> bool {
         self.path[state / 64] & (1 << (state % 64)) != 0

@@ -23,6 +23,7 @@ use super::{
 use crate::env::gridworld::N_ACTIONS;
 pub use crate::env::lanes::Isa;
 use crate::seed::RunSeeds;
+use crate::supervisor::NO_ADVICE;
 
 /// A run for the lanes: the caller's id for it, its training and its seeds.
 pub type GridLaneRun<'t, 'a> = (u64, &'t GridTraining<'a>, RunSeeds);
@@ -106,13 +107,22 @@ struct Lane<'t, 'a> {
     q: Vec<[f64; N_ACTIONS]>,
     /// The current state.
     state: usize,
-    /// Advice as taken in this episode (empty when none is given: no supervisor, f = 0 or
-    /// withdrawn), and as bootstrapped (empty also under the plain-max rule).
-    taken: &'a [u8],
-    bootstrapped: &'a [u8],
+    /// Advice as taken in this episode, one entry per state ([`NO_ADVICE`] where none is
+    /// given: everywhere without a supervisor, with f = 0 or once withdrawn), and as
+    /// bootstrapped ([`NO_ADVICE`] everywhere also under the plain-max rule). Both hold
+    /// exactly one entry per state, so that the ticks read them without a bounds check.
+    taken: Vec<u8>,
+    bootstrapped: Vec<u8>,
+    /// Whether any advice is taken in this episode, and which tables `taken` and
+    /// `bootstrapped` were copied from (to copy again only when they change).
+    advised: bool,
+    copied: Option<(*const u8, usize, bool)>,
     convergence: ConvergenceTracker,
     total_steps: u64,
     cache: Option<EvaluationCache>,
+    /// The states the ticks watch, as a bit set: the last evaluation path while the cache
+    /// is clean (an update that changes a greedy action there makes it dirty), else none.
+    watch: Vec<u64>,
 }
 
 impl<'t, 'a> Lane<'t, 'a> {
@@ -122,11 +132,14 @@ impl<'t, 'a> Lane<'t, 'a> {
             episode: 0,
             q: vec![[0.0; N_ACTIONS]; n_states],
             state: start,
-            taken: &[],
-            bootstrapped: &[],
+            taken: vec![NO_ADVICE; n_states],
+            bootstrapped: vec![NO_ADVICE; n_states],
+            advised: false,
+            copied: None,
             convergence: ConvergenceTracker::default(),
             total_steps: 0,
             cache: None,
+            watch: vec![0; n_states.div_ceil(64)],
         }
     }
 
@@ -134,12 +147,33 @@ impl<'t, 'a> Lane<'t, 'a> {
     /// reads them (advice only when f > 0 and while it is given).
     fn set_advice(&mut self, training: &GridTraining<'a>, episode: u32) {
         let given = training.supervisor_fraction > 0.0 && training.advising(episode);
-        self.taken = if given { training.advice } else { &[] };
-        self.bootstrapped = if given && training.bootstrap == Bootstrap::AdviceConsistent {
-            training.advice
-        } else {
-            &[]
+        let source = if given { training.advice } else { &[] };
+        let consistent = given && training.bootstrap == Bootstrap::AdviceConsistent;
+        let key = (source.as_ptr(), source.len(), consistent);
+        if self.copied == Some(key) {
+            return;
+        }
+        // An advice table shorter than the world advises only the states it holds.
+        let fill = |table: &mut Vec<u8>, from: &[u8]| {
+            let n = from.len().min(table.len());
+            table[..n].copy_from_slice(&from[..n]);
+            table[n..].fill(NO_ADVICE);
         };
+        fill(&mut self.taken, source);
+        fill(
+            &mut self.bootstrapped,
+            if consistent { source } else { &[] },
+        );
+        self.advised = self.taken.iter().any(|&a| a != NO_ADVICE);
+        self.copied = Some(key);
+    }
+
+    /// Watches the last evaluation path while the cache is clean, else nothing.
+    fn sync_watch(&mut self) {
+        match &self.cache {
+            Some(cache) if !cache.dirty => self.watch.copy_from_slice(cache.path()),
+            _ => self.watch.fill(0),
+        }
     }
 
     /// Ends the episode that just ended after `steps` steps with return `episode_return`: the
@@ -165,6 +199,7 @@ impl<'t, 'a> Lane<'t, 'a> {
             Some(cache) => phase.evaluate_cached(&self.q, cache, advising),
             None => phase.evaluate_rows(&self.q),
         };
+        self.sync_watch();
         self.convergence
             .record(self.episode, eval_length == Some(t.world.optimal_length()));
         control.episode(
@@ -505,7 +540,7 @@ mod avx2 {
         #[target_feature(enable = "avx2")]
         fn refresh_part(&mut self) {
             let part = lane_bits(self.f_part);
-            self.any_part = (0..4).any(|l| part >> l & 1 != 0 && !self.lanes[l].taken.is_empty());
+            self.any_part = (0..4).any(|l| part >> l & 1 != 0 && self.lanes[l].advised);
         }
 
         /// Starts `run` in lane `l` (idle). Returns `false` when abandoned.
@@ -524,6 +559,7 @@ mod avx2 {
             lane.cache = t
                 .evaluation_shortcuts
                 .then(|| EvaluationCache::new(t.world.n_states()));
+            lane.sync_watch();
             self.last_step = set_lane_i(self.last_step, l, i64::from(t.max_steps) - 1);
             let f = t.supervisor_fraction;
             self.f = set_lane_d(self.f, l, f);
@@ -579,11 +615,11 @@ mod avx2 {
             }
             let (_, t, seeds) = self.lanes[l].run.expect("an active lane");
             let lane = &mut self.lanes[l];
-            let advised_before = !lane.taken.is_empty();
+            let advised_before = lane.advised;
             lane.episode = episode;
             lane.set_advice(t, episode);
             lane.state = t.world.start();
-            let advised_now = !lane.taken.is_empty();
+            let advised_now = lane.advised;
             // Zero lane l's steps and return.
             let others = _mm256_xor_si256(lane_mask(l), _mm256_set1_epi64x(-1));
             self.steps = _mm256_and_si256(self.steps, others);
@@ -612,14 +648,14 @@ mod avx2 {
             let mut watched = 0u32;
             for (l, lane) in self.lanes.iter().enumerate() {
                 let s = lane.state;
-                advice[l] = i64::from(lane.taken.get(s).copied().unwrap_or(NO_ADVICE));
-                // SAFETY: every state is below n_states (`Tables`), the rows of every lane's table.
-                rows[l] = load_row(unsafe { row(&lane.q, s) });
-                let on_path = lane
-                    .cache
-                    .as_ref()
-                    .is_some_and(|c| !c.dirty && c.on_path(s));
-                watched |= u32::from(on_path) << l;
+                // SAFETY: every state is below n_states (`Tables`), the rows of every lane's
+                // table and the entries of its advice tables and watch set.
+                unsafe {
+                    advice[l] = i64::from(*lane.taken.get_unchecked(s));
+                    rows[l] = load_row(row(&lane.q, s));
+                    let word = *lane.watch.get_unchecked(s / 64);
+                    watched |= ((word >> (s % 64)) as u32 & 1) << l;
+                }
             }
             // Override advice: at a waypoint the advised action with probability f.
             let advice = from_i(advice);
@@ -685,7 +721,8 @@ mod avx2 {
                 // SAFETY: as above.
                 let (here, there) = unsafe { (row(&lane.q, s), row(&lane.q, n)) };
                 next_rows[l] = load_row(there);
-                let b = lane.bootstrapped.get(n).copied().unwrap_or(NO_ADVICE);
+                // SAFETY: as above.
+                let b = unsafe { *lane.bootstrapped.get_unchecked(n) };
                 bootstrap[l] = mask(b != NO_ADVICE);
                 advised_value[l] = there[usize::from(b) % 4];
                 old[l] = here[a];
@@ -731,6 +768,7 @@ mod avx2 {
                         .as_mut()
                         .expect("a watched lane has a cache")
                         .dirty = true;
+                    lane.watch.fill(0);
                 }
                 lane.state = next[l];
             }
