@@ -6,8 +6,6 @@
 //! gives the mean, its t-interval and the type-7 quartiles of the block means whatever order the
 //! runs arrive in (threads, shards, resumes).
 
-use std::collections::BTreeMap;
-
 use statrs::distribution::{ContinuousCDF, StudentsT};
 
 /// Block layout of a curve: its `items` (training episodes, or evaluations) split into blocks
@@ -135,52 +133,126 @@ pub struct BlockSummary {
     pub q3: f64,
 }
 
-/// The histogram of one block's sums over runs.
-#[derive(Debug, Clone, Default, PartialEq)]
+/// The histogram of one block's sums over runs: the exact count of every distinct sum.
+///
+/// The counts live in an open-addressed table (linear probing, at most half full), so that
+/// folding in a run costs a multiplication and a probe or two per block; a `BTreeMap` walked
+/// scattered nodes instead, 7% of a grid sweep's CPU. The sums are put in order only where
+/// order matters (the quantiles), once per summary.
+#[derive(Debug, Clone, Default)]
 pub struct BlockHistogram {
-    counts: BTreeMap<u64, u64>,
+    /// (sum, count) slots; a count of 0 marks a free slot. Empty, or a power of two long.
+    slots: Vec<(u64, u64)>,
+    /// Distinct sums held.
+    distinct: usize,
+    /// Runs counted.
+    n: u64,
+}
+
+impl PartialEq for BlockHistogram {
+    /// The same counts, whatever order they arrived in.
+    fn eq(&self, other: &Self) -> bool {
+        self.n == other.n && self.sorted() == other.sorted()
+    }
 }
 
 impl BlockHistogram {
     /// Adds one run's block sum.
     pub fn add(&mut self, sum: u64) {
-        *self.counts.entry(sum).or_default() += 1;
+        self.add_count(sum, 1);
     }
 
     /// Merges another histogram into this one.
     pub fn merge(&mut self, other: &BlockHistogram) {
-        for (&v, &c) in &other.counts {
-            *self.counts.entry(v).or_default() += c;
+        for &(v, c) in other.occupied() {
+            self.add_count(v, c);
         }
     }
 
     /// Runs counted.
     pub fn n(&self) -> u64 {
-        self.counts.values().sum()
+        self.n
     }
 
-    /// The k-th smallest sum (0-based).
-    fn nth(&self, k: u64) -> u64 {
+    /// Counts `count` (≥ 1) more runs whose sum is `sum`.
+    fn add_count(&mut self, sum: u64, count: u64) {
+        if 2 * (self.distinct + 1) > self.slots.len() {
+            self.grow();
+        }
+        let mask = self.slots.len() - 1;
+        let mut i = Self::home(sum, mask);
+        loop {
+            let slot = &mut self.slots[i];
+            if slot.1 == 0 {
+                *slot = (sum, count);
+                self.distinct += 1;
+                break;
+            }
+            if slot.0 == sum {
+                slot.1 += count;
+                break;
+            }
+            i = (i + 1) & mask;
+        }
+        self.n += count;
+    }
+
+    /// The first slot to probe for `sum` in a table of `mask + 1` slots (Fibonacci hashing:
+    /// the high bits of the product, so that nearby sums spread out).
+    fn home(sum: u64, mask: usize) -> usize {
+        let bits = mask.count_ones();
+        if bits == 0 {
+            return 0;
+        }
+        (sum.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> (64 - bits)) as usize
+    }
+
+    /// Doubles the table (8 slots at first) and puts every sum back.
+    fn grow(&mut self) {
+        let len = (self.slots.len() * 2).max(8);
+        let old = std::mem::replace(&mut self.slots, vec![(0, 0); len]);
+        let mask = len - 1;
+        for (v, c) in old.into_iter().filter(|&(_, c)| c > 0) {
+            let mut i = Self::home(v, mask);
+            while self.slots[i].1 != 0 {
+                i = (i + 1) & mask;
+            }
+            self.slots[i] = (v, c);
+        }
+    }
+
+    /// The (sum, count) pairs held, in no particular order.
+    fn occupied(&self) -> impl Iterator<Item = &(u64, u64)> {
+        self.slots.iter().filter(|&&(_, c)| c > 0)
+    }
+
+    /// The (sum, count) pairs in increasing order of the sum.
+    fn sorted(&self) -> Vec<(u64, u64)> {
+        let mut pairs: Vec<(u64, u64)> = self.occupied().copied().collect();
+        pairs.sort_unstable_by_key(|&(v, _)| v);
+        pairs
+    }
+
+    /// The k-th smallest of the `n` sums in `sorted` (0-based).
+    fn nth(sorted: &[(u64, u64)], k: u64) -> u64 {
         let mut seen = 0;
-        for (&v, &c) in &self.counts {
+        for &(v, c) in sorted {
             seen += c;
             if k < seen {
                 return v;
             }
         }
-        *self
-            .counts
-            .keys()
-            .next_back()
-            .expect("a non-empty histogram")
+        sorted.last().expect("a non-empty histogram").0
     }
 
-    /// The type-7 p-quantile of the sums (numpy's default).
-    fn quantile(&self, p: f64) -> f64 {
-        let n = self.n();
+    /// The type-7 p-quantile (numpy's default) of the `n` sums in `sorted`.
+    fn quantile(sorted: &[(u64, u64)], n: u64, p: f64) -> f64 {
         let h = (n - 1) as f64 * p;
         let lo = h.floor() as u64;
-        let (a, b) = (self.nth(lo), self.nth((lo + 1).min(n - 1)));
+        let (a, b) = (
+            Self::nth(sorted, lo),
+            Self::nth(sorted, (lo + 1).min(n - 1)),
+        );
         a as f64 + (h - lo as f64) * (b as f64 - a as f64)
     }
 
@@ -193,7 +265,7 @@ impl BlockHistogram {
         }
         let len = f64::from(len);
         let (mut s1, mut s2) = (0u128, 0u128);
-        for (&v, &c) in &self.counts {
+        for &(v, c) in self.occupied() {
             s1 += u128::from(v) * u128::from(c);
             s2 += u128::from(v) * u128::from(v) * u128::from(c);
         }
@@ -214,14 +286,15 @@ impl BlockHistogram {
                 (mean - t * se, mean + t * se)
             }
         };
+        let sorted = self.sorted();
         Some(BlockSummary {
             n,
             mean,
             mean_lo,
             mean_hi,
-            median: self.quantile(0.5) / len,
-            q1: self.quantile(0.25) / len,
-            q3: self.quantile(0.75) / len,
+            median: Self::quantile(&sorted, n, 0.5) / len,
+            q1: Self::quantile(&sorted, n, 0.25) / len,
+            q3: Self::quantile(&sorted, n, 0.75) / len,
         })
     }
 }
@@ -277,6 +350,45 @@ mod tests {
     }
 
     #[test]
+    fn many_distinct_sums_are_counted_exactly() {
+        use rand::{Rng, SeedableRng};
+        // Narrow and wide sums, many repeated, through every growth of the table: the counts
+        // are those of a plain sort of the raw sums, and so are the type-7 quartiles.
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(11);
+        let mut raw = Vec::new();
+        let mut h = BlockHistogram::default();
+        for i in 0..20_000u64 {
+            let v = match i % 3 {
+                0 => 18 + rng.next_u64() % 5,
+                1 => rng.next_u64() % 100_000,
+                _ => rng.next_u64() >> 1,
+            };
+            raw.push(v);
+            h.add(v);
+        }
+        raw.sort_unstable();
+        let mut counted: Vec<(u64, u64)> = Vec::new();
+        for &v in &raw {
+            match counted.last_mut() {
+                Some((last, c)) if *last == v => *c += 1,
+                _ => counted.push((v, 1)),
+            }
+        }
+        assert_eq!(h.n(), raw.len() as u64);
+        assert_eq!(h.sorted(), counted);
+        let type7 = |p: f64| {
+            let x = (raw.len() - 1) as f64 * p;
+            let (lo, hi) = (x.floor() as usize, x.ceil() as usize);
+            raw[lo] as f64 + (x - lo as f64) * (raw[hi] as f64 - raw[lo] as f64)
+        };
+        let s = h.summary(1, 0.95).unwrap();
+        assert_eq!(
+            (s.q1, s.median, s.q3),
+            (type7(0.25), type7(0.5), type7(0.75))
+        );
+    }
+
+    #[test]
     fn order_of_arrival_does_not_matter() {
         let (mut a, mut b, mut c) = (
             BlockHistogram::default(),
@@ -293,6 +405,7 @@ mod tests {
             c.add(s);
         }
         b.merge(&c);
+        assert_eq!(a, b);
         assert_eq!(a.summary(3, 0.95), b.summary(3, 0.95));
     }
 }
