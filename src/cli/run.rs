@@ -10,7 +10,7 @@ use srl::report::analysis::bootstrap_config;
 use srl::report::sequential::{self, SequentialPlan};
 use srl::spec::Override;
 use srl::spec::document::apply_overrides;
-use srl::sweep::finalize::{Collection, CurveSums, Timing, finalize, manifest, with_history};
+use srl::sweep::finalize::{Collection, Timing, WorkerFold, finalize, manifest, with_history};
 use srl::sweep::ledger::{Expectation, LedgerWriter, scan};
 use srl::sweep::lock::{Lock, Mode};
 use srl::sweep::merge::ShardFiles;
@@ -226,7 +226,8 @@ pub fn run(args: &RunArgs) -> Result<()> {
     let started = Instant::now();
     // The ledger is read once, into what the outputs need; new runs are folded in as they are
     // written, so nothing is read back at the end.
-    let mut collection = Collection::new(&experiment, args.save_curves && shard.is_none());
+    let keep_curves = args.save_curves && shard.is_none();
+    let mut collection = Collection::new(&experiment, keep_curves);
     let scanned = scan(&ledger_path, &expect, |e| {
         collection.add(e);
         Ok(())
@@ -237,6 +238,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
         shard,
         writer,
         collection: Mutex::new(collection),
+        keep_curves,
         signals: &signals,
         requested_jobs,
         quiet: args.quiet,
@@ -377,6 +379,11 @@ struct Outcome {
     complete: bool,
 }
 
+/// A value on cache lines of its own (128 bytes: adjacent lines are fetched in pairs), so
+/// that one worker's writes to it never take a line from another worker.
+#[repr(align(128))]
+struct CacheLine<T>(T);
+
 /// Runs the pending runs of a plan into the ledger; called once per stage.
 struct Stage<'a> {
     experiment: &'a Experiment,
@@ -384,6 +391,8 @@ struct Stage<'a> {
     writer: LedgerWriter,
     /// Every run of the ledger, read at the start and added to as runs are written.
     collection: Mutex<Collection>,
+    /// Whether the collection keeps every run's curves (`--save-curves`).
+    keep_curves: bool,
     signals: &'a Signals,
     requested_jobs: usize,
     quiet: bool,
@@ -421,10 +430,11 @@ impl Stage<'_> {
         let display = ProgressDisplay::new(self.quiet, pending.len() as u64);
         let signals = self.signals;
         let collection = &self.collection;
-        // Each worker folds curves into its own sums (the costly part), so the shared
-        // collection is held only for the record.
-        let sums: Vec<Mutex<CurveSums>> =
-            (0..jobs).map(|_| Mutex::new(CurveSums::new(e))).collect();
+        // Each worker folds its runs apart (its own cache lines, never waited on) and hands
+        // them to the shared collection a batch at a time.
+        let folds: Vec<CacheLine<Mutex<WorkerFold>>> = (0..jobs)
+            .map(|_| CacheLine(Mutex::new(WorkerFold::new(e, self.keep_curves))))
+            .collect();
         let executed = execute(
             e,
             &pending,
@@ -438,18 +448,17 @@ impl Stage<'_> {
                 }
             },
             &|entry| {
-                let worker = rayon::current_thread_index().unwrap_or(0) % sums.len();
-                sums[worker]
-                    .lock()
-                    .expect("curve sums")
-                    .add(entry.record.cell_id, &entry.curves);
-                collection.lock().expect("collection").add_folded(entry);
+                let worker = rayon::current_thread_index().unwrap_or(0) % folds.len();
+                let mut fold = folds[worker].0.lock().expect("worker fold");
+                if fold.add(entry) {
+                    collection.lock().expect("collection").take_batch(&mut fold);
+                }
             },
         );
         {
             let mut collection = collection.lock().expect("collection");
-            for s in sums {
-                collection.merge(s.into_inner().expect("curve sums"));
+            for fold in folds {
+                collection.merge(fold.0.into_inner().expect("worker fold"));
             }
         }
         if let Some(d) = &display {

@@ -74,27 +74,47 @@ fn empty_histograms(experiment: &Experiment) -> Vec<Vec<BlockHistogram>> {
         .collect()
 }
 
-/// The curves' block sums of some runs, folded apart from the [`Collection`]: one per worker
-/// thread, so that workers never wait on each other for the costliest part of collecting a
-/// run. Histograms are counts, so merging them in any order gives the same result.
+/// One worker thread's share of the collecting: the curves' block sums of its runs, and its
+/// last few entries, handed to the [`Collection`] a batch at a time. Workers thus touch
+/// nothing shared per run (the costliest part, the curves, is folded apart; the collection is
+/// locked once per batch), and what is held per worker stays bounded. Histograms are counts
+/// and the collection files records by run id, so merging in any order gives the same result.
 #[derive(Debug, Clone)]
-pub struct CurveSums {
+pub struct WorkerFold {
     histograms: Vec<Vec<BlockHistogram>>,
     metrics: usize,
+    keep_curves: bool,
+    batch: Vec<LedgerEntry>,
 }
 
-impl CurveSums {
-    /// Empty sums for `experiment`.
-    pub fn new(experiment: &Experiment) -> Self {
-        CurveSums {
+impl WorkerFold {
+    /// Entries a worker holds before they go to the collection.
+    pub const BATCH: usize = 256;
+
+    /// An empty fold for `experiment`; `keep_curves` as for [`Collection::new`].
+    pub fn new(experiment: &Experiment, keep_curves: bool) -> Self {
+        WorkerFold {
             histograms: empty_histograms(experiment),
             metrics: experiment.curve_metrics().len(),
+            keep_curves,
+            batch: Vec::with_capacity(Self::BATCH),
         }
     }
 
-    /// Adds the curves of one run of `cell_id`.
-    pub fn add(&mut self, cell_id: usize, curves: &[Vec<u64>]) {
-        fold_curves(&mut self.histograms, self.metrics, cell_id, curves);
+    /// Folds in one written entry; returns whether the batch is full (hand it to the
+    /// collection with [`Collection::take_batch`]).
+    pub fn add(&mut self, mut entry: LedgerEntry) -> bool {
+        fold_curves(
+            &mut self.histograms,
+            self.metrics,
+            entry.record.cell_id,
+            &entry.curves,
+        );
+        if !self.keep_curves {
+            entry.curves = Vec::new();
+        }
+        self.batch.push(entry);
+        self.batch.len() >= Self::BATCH
     }
 }
 
@@ -125,9 +145,8 @@ impl Collection {
         self.add_folded(entry);
     }
 
-    /// Folds in one checked ledger entry whose curves were folded into a [`CurveSums`] (merged
-    /// in later with [`Collection::merge`]).
-    pub fn add_folded(&mut self, entry: LedgerEntry) {
+    /// Folds in one checked ledger entry whose curves were folded into a [`WorkerFold`]'s sums.
+    fn add_folded(&mut self, entry: LedgerEntry) {
         let r = entry.record;
         if let Some(trace) = entry.impulse {
             self.traces[r.cell_id].push(trace);
@@ -141,9 +160,17 @@ impl Collection {
         self.records[id] = Some(r);
     }
 
-    /// Merges curve sums folded apart (by one worker thread) into the collection.
-    pub fn merge(&mut self, sums: CurveSums) {
-        for (mine, theirs) in self.histograms.iter_mut().zip(&sums.histograms) {
+    /// Takes the entries `fold` holds (their curves are in its sums).
+    pub fn take_batch(&mut self, fold: &mut WorkerFold) {
+        for entry in fold.batch.drain(..) {
+            self.add_folded(entry);
+        }
+    }
+
+    /// Merges a worker's fold, its sums and the entries it still holds, into the collection.
+    pub fn merge(&mut self, mut fold: WorkerFold) {
+        self.take_batch(&mut fold);
+        for (mine, theirs) in self.histograms.iter_mut().zip(&fold.histograms) {
             for (a, b) in mine.iter_mut().zip(theirs) {
                 a.merge(b);
             }
