@@ -6,7 +6,10 @@
 //! numbers with xoshiro256++ computed four lanes to a 256-bit register (a generator advances
 //! only in the lanes that draw, so each run consumes its streams exactly as the scalar run
 //! does), finds the greedy action, its ties and the k-th tie without a branch, and computes the
-//! targets and updates four at a time; only the table lookups stay scalar. Each operation is
+//! targets and updates four at a time; only the table lookups stay scalar, and they are
+//! unchecked: the world's tables are checked once, and each lane keeps what it looks up per
+//! state (its run's advice, the states it watches) in tables of its own, one entry per state,
+//! so that no lookup needs a bounds check or an `Option`. Each operation is
 //! the scalar one, in the same order, with selects for branches (the maximum of a row is taken
 //! as a tree, which can differ only in the sign of a zero that no result depends on; no fused
 //! multiply-add), so every run's episodes, evaluations,
