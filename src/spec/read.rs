@@ -1,5 +1,5 @@
 //! Reading: one line per key. Types and ranges are checked here; relations between values are
-//! the [`validate`](super::validate) pass's.
+//! the [`super::validate`] pass's.
 
 use std::path::Path;
 

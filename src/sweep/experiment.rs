@@ -553,7 +553,9 @@ struct LaneRuns<'e, 'c, T> {
     experiment: &'e Experiment,
     trainings: &'e [T],
     next: &'c mut dyn FnMut() -> Option<u64>,
-    curves: BTreeMap<u64, Vec<CurveAccumulator>>,
+    /// The curves of the runs in the lanes, by run id (as many as there are lanes, so a
+    /// search of a short list: the lookup is made after every episode).
+    curves: Vec<(u64, Vec<CurveAccumulator>)>,
     abandon: &'c AtomicBool,
     done: &'c mut dyn FnMut(FinishedRun),
 }
@@ -570,7 +572,7 @@ impl<'e, 'c, T> LaneRuns<'e, 'c, T> {
             experiment,
             trainings,
             next,
-            curves: BTreeMap::new(),
+            curves: Vec::new(),
             abandon,
             done,
         }
@@ -581,7 +583,7 @@ impl<'e, 'c, T> LaneRuns<'e, 'c, T> {
         let id = (self.next)()?;
         let e = self.experiment;
         let (cell, replicate) = e.locate(id);
-        self.curves.insert(id, e.curve_accumulators());
+        self.curves.push((id, e.curve_accumulators()));
         Some((id, &self.trainings[cell.id], e.seeds(cell, replicate)))
     }
 
@@ -590,7 +592,11 @@ impl<'e, 'c, T> LaneRuns<'e, 'c, T> {
     }
 
     fn episode(&mut self, run: u64, episode: Episode<'_>) {
-        let curves = self.curves.get_mut(&run).expect("a started run");
+        let (_, curves) = self
+            .curves
+            .iter_mut()
+            .find(|(id, _)| *id == run)
+            .expect("a started run");
         fold_episode(curves, episode);
     }
 
@@ -600,7 +606,12 @@ impl<'e, 'c, T> LaneRuns<'e, 'c, T> {
         let (cell, replicate) = e.locate(run);
         let seeds = e.seeds(cell, replicate);
         let replay = fill(e.blank_record(cell, replicate, &seeds));
-        let curves = self.curves.remove(&run).expect("a started run");
+        let at = self
+            .curves
+            .iter()
+            .position(|(id, _)| *id == run)
+            .expect("a started run");
+        let (_, curves) = self.curves.swap_remove(at);
         (self.done)(FinishedRun {
             record: replay.record,
             curves: curves.into_iter().map(CurveAccumulator::finish).collect(),
