@@ -169,6 +169,15 @@ impl BlockHistogram {
         }
     }
 
+    /// Merges another histogram into this one, taking its table when it is the larger (a
+    /// worker's sums go into an empty collection for free).
+    pub fn absorb(&mut self, mut other: BlockHistogram) {
+        if other.distinct > self.distinct {
+            std::mem::swap(self, &mut other);
+        }
+        self.merge(&other);
+    }
+
     /// Runs counted.
     pub fn n(&self) -> u64 {
         self.n
@@ -406,6 +415,18 @@ mod tests {
         }
         b.merge(&c);
         assert_eq!(a, b);
+        // Absorbed either way round, into an empty one or a fuller one: the same counts.
+        let (mut d, mut e) = (BlockHistogram::default(), BlockHistogram::default());
+        for s in [1, 9, 9, 2] {
+            e.add(s);
+        }
+        d.add(5);
+        d.absorb(e.clone());
+        let mut f = BlockHistogram::default();
+        f.absorb(d.clone());
+        assert_eq!((a.clone(), a.clone()), (d, f));
+        e.add(5);
+        assert_eq!(a, e);
         assert_eq!(a.summary(3, 0.95), b.summary(3, 0.95));
     }
 }

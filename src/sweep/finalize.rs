@@ -170,9 +170,9 @@ impl Collection {
     /// Merges a worker's fold, its sums and the entries it still holds, into the collection.
     pub fn merge(&mut self, mut fold: WorkerFold) {
         self.take_batch(&mut fold);
-        for (mine, theirs) in self.histograms.iter_mut().zip(&fold.histograms) {
+        for (mine, theirs) in self.histograms.iter_mut().zip(fold.histograms) {
             for (a, b) in mine.iter_mut().zip(theirs) {
-                a.merge(b);
+                a.absorb(b);
             }
         }
     }
