@@ -216,7 +216,7 @@ impl CartPoleParams {
     }
 
     /// Advances `state` by one time step under `force`.
-    #[inline]
+    #[inline(always)]
     pub fn step(&self, state: &CartPoleState, force: f64) -> CartPoleState {
         let (xdd, thdd) = self.accelerations(state, force);
         let dt = self.dt;

@@ -294,7 +294,7 @@ impl<'a> CartPoleTraining<'a> {
     }
 
     /// Applies action `action` (0: −F, 1: 0, 2: +F) in `state`.
-    #[inline]
+    #[inline(always)]
     pub fn transition(&self, state: &CartPoleState, action: usize) -> Transition {
         let next = self.params.step(state, self.force(action));
         self.arrive(next, self.boxes.index(&next))
