@@ -226,8 +226,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
     let started = Instant::now();
     // The ledger is read once, into what the outputs need; new runs are folded in as they are
     // written, so nothing is read back at the end.
-    let keep_curves = args.save_curves && shard.is_none();
-    let mut collection = Collection::new(&experiment, keep_curves);
+    let mut collection = Collection::new(&experiment, args.save_curves && shard.is_none());
     let scanned = scan(&ledger_path, &expect, |e| {
         collection.add(e);
         Ok(())
@@ -238,7 +237,6 @@ pub fn run(args: &RunArgs) -> Result<()> {
         shard,
         writer,
         collection: Mutex::new(collection),
-        keep_curves,
         signals: &signals,
         requested_jobs,
         quiet: args.quiet,
@@ -391,8 +389,6 @@ struct Stage<'a> {
     writer: LedgerWriter,
     /// Every run of the ledger, read at the start and added to as runs are written.
     collection: Mutex<Collection>,
-    /// Whether the collection keeps every run's curves (`--save-curves`).
-    keep_curves: bool,
     signals: &'a Signals,
     requested_jobs: usize,
     quiet: bool,
@@ -433,7 +429,7 @@ impl Stage<'_> {
         // Each worker folds its runs apart (its own cache lines, never waited on) and hands
         // them to the shared collection a batch at a time.
         let folds: Vec<CacheLine<Mutex<WorkerFold>>> = (0..jobs)
-            .map(|_| CacheLine(Mutex::new(WorkerFold::new(e, self.keep_curves))))
+            .map(|_| CacheLine(Mutex::new(WorkerFold::new(e))))
             .collect();
         let executed = execute(
             e,

@@ -162,20 +162,15 @@ impl BlockHistogram {
         self.add_count(sum, 1);
     }
 
-    /// Merges another histogram into this one.
-    pub fn merge(&mut self, other: &BlockHistogram) {
-        for &(v, c) in other.occupied() {
-            self.add_count(v, c);
-        }
-    }
-
-    /// Merges another histogram into this one, taking its table when it is the larger (a
-    /// worker's sums go into an empty collection for free).
-    pub fn absorb(&mut self, mut other: BlockHistogram) {
+    /// Merges another histogram into this one, keeping the larger table and adding the
+    /// smaller into it (a worker's sums go into an empty collection for free).
+    pub fn merge(&mut self, mut other: BlockHistogram) {
         if other.distinct > self.distinct {
             std::mem::swap(self, &mut other);
         }
-        self.merge(&other);
+        for &(v, c) in other.occupied() {
+            self.add_count(v, c);
+        }
     }
 
     /// Runs counted.
@@ -413,17 +408,17 @@ mod tests {
         for s in [1, 9] {
             c.add(s);
         }
-        b.merge(&c);
+        b.merge(c);
         assert_eq!(a, b);
-        // Absorbed either way round, into an empty one or a fuller one: the same counts.
+        // Merged either way round, into an empty one or a fuller one: the same counts.
         let (mut d, mut e) = (BlockHistogram::default(), BlockHistogram::default());
         for s in [1, 9, 9, 2] {
             e.add(s);
         }
         d.add(5);
-        d.absorb(e.clone());
+        d.merge(e.clone());
         let mut f = BlockHistogram::default();
-        f.absorb(d.clone());
+        f.merge(d.clone());
         assert_eq!((a.clone(), a.clone()), (d, f));
         e.add(5);
         assert_eq!(a, e);

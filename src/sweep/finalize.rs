@@ -83,7 +83,6 @@ fn empty_histograms(experiment: &Experiment) -> Vec<Vec<BlockHistogram>> {
 pub struct WorkerFold {
     histograms: Vec<Vec<BlockHistogram>>,
     metrics: usize,
-    keep_curves: bool,
     batch: Vec<LedgerEntry>,
 }
 
@@ -91,28 +90,24 @@ impl WorkerFold {
     /// Entries a worker holds before they go to the collection.
     pub const BATCH: usize = 256;
 
-    /// An empty fold for `experiment`; `keep_curves` as for [`Collection::new`].
-    pub fn new(experiment: &Experiment, keep_curves: bool) -> Self {
+    /// An empty fold for `experiment`.
+    pub fn new(experiment: &Experiment) -> Self {
         WorkerFold {
             histograms: empty_histograms(experiment),
             metrics: experiment.curve_metrics().len(),
-            keep_curves,
             batch: Vec::with_capacity(Self::BATCH),
         }
     }
 
     /// Folds in one written entry; returns whether the batch is full (hand it to the
     /// collection with [`Collection::take_batch`]).
-    pub fn add(&mut self, mut entry: LedgerEntry) -> bool {
+    pub fn add(&mut self, entry: LedgerEntry) -> bool {
         fold_curves(
             &mut self.histograms,
             self.metrics,
             entry.record.cell_id,
             &entry.curves,
         );
-        if !self.keep_curves {
-            entry.curves = Vec::new();
-        }
         self.batch.push(entry);
         self.batch.len() >= Self::BATCH
     }
@@ -172,7 +167,7 @@ impl Collection {
         self.take_batch(&mut fold);
         for (mine, theirs) in self.histograms.iter_mut().zip(fold.histograms) {
             for (a, b) in mine.iter_mut().zip(theirs) {
-                a.absorb(b);
+                a.merge(b);
             }
         }
     }

@@ -126,7 +126,7 @@ impl EvaluationCache {
     }
 
     #[inline]
-    pub(crate) fn on_path(&self, state: usize) -> bool {
+    fn on_path(&self, state: usize) -> bool {
         self.path[state / 64] & (1 << (state % 64)) != 0
     }
 }
