@@ -15,7 +15,7 @@ use srl::sweep::ledger::{Expectation, LedgerWriter, scan};
 use srl::sweep::lock::{Lock, Mode};
 use srl::sweep::merge::ShardFiles;
 use srl::sweep::shard::{Shard, TASK_INDEX_VARIABLES};
-use srl::sweep::{Experiment, Plan, SweepDir, execute};
+use srl::sweep::{CacheLine, Experiment, Plan, SweepDir, execute};
 
 use super::progress::ProgressDisplay;
 use super::signal::Signals;
@@ -377,11 +377,6 @@ struct Outcome {
     complete: bool,
 }
 
-/// A value on cache lines of its own (128 bytes: adjacent lines are fetched in pairs), so
-/// that one worker's writes to it never take a line from another worker.
-#[repr(align(128))]
-struct CacheLine<T>(T);
-
 /// Runs the pending runs of a plan into the ledger; called once per stage.
 struct Stage<'a> {
     experiment: &'a Experiment,
@@ -426,6 +421,11 @@ impl Stage<'_> {
         let display = ProgressDisplay::new(self.quiet, pending.len() as u64);
         let signals = self.signals;
         let collection = &self.collection;
+        // The threads start while the folds are set up.
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(jobs)
+            .build()
+            .map_err(|e| Error::Failed(format!("starting {jobs} worker threads: {e}")))?;
         // Each worker folds its runs apart (its own cache lines, never waited on) and hands
         // them to the shared collection a batch at a time.
         let folds: Vec<CacheLine<Mutex<WorkerFold>>> = (0..jobs)
@@ -434,7 +434,7 @@ impl Stage<'_> {
         let executed = execute(
             e,
             &pending,
-            jobs,
+            &pool,
             &mut self.writer,
             &signals.flags,
             &|p| {
@@ -451,12 +451,11 @@ impl Stage<'_> {
                 }
             },
         );
-        {
-            let mut collection = collection.lock().expect("collection");
-            for fold in folds {
-                collection.merge(fold.0.into_inner().expect("worker fold"));
-            }
-        }
+        let folds = folds
+            .into_iter()
+            .map(|fold| fold.0.into_inner().expect("worker fold"))
+            .collect();
+        pool.install(|| collection.lock().expect("collection").merge(folds));
         if let Some(d) = &display {
             d.finish();
         }

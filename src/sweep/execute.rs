@@ -2,8 +2,10 @@
 //! installs a signal handler or owns global state: the caller hands in the stop flags and a
 //! progress callback.
 
+use std::cell::Cell;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
 
 use crate::error::{Error, Result};
 use crate::spec::canonical;
@@ -12,8 +14,11 @@ use super::experiment::{Experiment, FinishedRun};
 use super::ledger::{LedgerEntry, LedgerWriter};
 
 /// How a caller stops an execution: `stop` starts no new run (the runs in flight finish and are
-/// written); `abandon` also drops the runs in flight at their next episode.
+/// written); `abandon` also drops the runs in flight at their next episode. The workers read
+/// both at every run and episode, so the flags sit on cache lines of their own: what is stored
+/// beside them never takes the lines from the readers.
 #[derive(Debug, Default)]
+#[repr(align(128))]
 pub struct StopFlags {
     /// Start no new run.
     pub stop: AtomicBool,
@@ -28,7 +33,8 @@ impl StopFlags {
     }
 }
 
-/// How far an execution has got; passed to the progress callback after every run.
+/// How far an execution has got; passed to the progress callback by each worker every
+/// [`PUBLISH_EVERY`] of its time (and when it ends), with the runs of every worker so far.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Progress {
     /// Runs finished and written.
@@ -50,32 +56,96 @@ pub struct Executed {
     pub stopped: bool,
 }
 
-/// Runs `pending` on a pool of `jobs` threads, appending each finished run to `ledger` at once
-/// and then handing it to `on_written` (to fold into what the outputs need, so the ledger is
-/// never read back). A write error stops the execution and is returned.
+/// How often a worker adds its finished runs to the shared counts and reports progress: once
+/// per this much of its time rather than after every run, so that between their ledger appends
+/// the workers write nothing another worker reads.
+pub const PUBLISH_EVERY: Duration = Duration::from_millis(20);
+
+/// A value on cache lines of its own (128 bytes: adjacent lines are fetched in pairs), so
+/// that writes to it never take a line another thread is reading for something else.
+#[repr(align(128))]
+#[derive(Debug, Default)]
+pub struct CacheLine<T>(pub T);
+
+/// The counts every worker adds its runs to, a publication at a time.
+#[derive(Debug, Default)]
+struct Counters {
+    /// Runs taken (those dropped are taken off again).
+    started: AtomicU64,
+    /// Runs written.
+    done: AtomicU64,
+    /// Their environment steps.
+    env_steps: AtomicU64,
+}
+
+/// One worker's runs (its own thread's, hence `Cell`s): how many it took and wrote and their
+/// steps, in all, and what of these it has added to the shared [`Counters`].
+#[derive(Debug)]
+struct Tally {
+    taken: Cell<u64>,
+    written: Cell<u64>,
+    steps: Cell<u64>,
+    /// (taken, written, steps) at the last publication.
+    published: Cell<(u64, u64, u64)>,
+    /// When it last published.
+    since: Cell<Instant>,
+}
+
+impl Tally {
+    fn new() -> Self {
+        Tally {
+            taken: Cell::new(0),
+            written: Cell::new(0),
+            steps: Cell::new(0),
+            published: Cell::new((0, 0, 0)),
+            since: Cell::new(Instant::now()),
+        }
+    }
+
+    /// Adds what changed since the last publication to `counters` and reports the totals.
+    fn publish(&self, counters: &CacheLine<Counters>, on_progress: &(dyn Fn(Progress) + Sync)) {
+        let (taken, written, steps) = (self.taken.get(), self.written.get(), self.steps.get());
+        let (taken_0, written_0, steps_0) = self.published.replace((taken, written, steps));
+        let c = &counters.0;
+        // `taken` falls back to `written` at the end (the dropped runs).
+        let started = if taken >= taken_0 {
+            c.started.fetch_add(taken - taken_0, Ordering::Relaxed) + (taken - taken_0)
+        } else {
+            c.started.fetch_sub(taken_0 - taken, Ordering::Relaxed) - (taken_0 - taken)
+        };
+        let done = c.done.fetch_add(written - written_0, Ordering::Relaxed) + (written - written_0);
+        let env_steps =
+            c.env_steps.fetch_add(steps - steps_0, Ordering::Relaxed) + (steps - steps_0);
+        self.since.set(Instant::now());
+        on_progress(Progress {
+            done,
+            in_flight: started.saturating_sub(done),
+            env_steps,
+        });
+    }
+}
+
+/// Runs `pending` on `pool`, one worker per thread, appending each finished run to `ledger` at
+/// once and then handing it to `on_written` (to fold into what the outputs need, so the ledger
+/// is never read back). A write error stops the execution and is returned. The caller owns the
+/// pool, so that what it does with the runs afterwards (merging the workers' folds) runs on
+/// the same threads.
 pub fn execute(
     experiment: &Experiment,
     pending: &[u64],
-    jobs: usize,
+    pool: &rayon::ThreadPool,
     ledger: &mut LedgerWriter,
     flags: &StopFlags,
     on_progress: &(dyn Fn(Progress) + Sync),
     on_written: &(dyn Fn(LedgerEntry) + Sync),
 ) -> Result<Executed> {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs)
-        .build()
-        .map_err(|e| Error::Failed(format!("starting {jobs} worker threads: {e}")))?;
     let hash = canonical::hash(experiment.spec());
-    let done = AtomicU64::new(0);
-    let started = AtomicU64::new(0);
-    let env_steps = AtomicU64::new(0);
+    let counters = CacheLine(Counters::default());
     let write_error: Mutex<Option<std::io::Error>> = Mutex::new(None);
     let path = ledger.path().to_path_buf();
     let ledger = Mutex::new(ledger);
-    // Appends a finished run to the ledger and reports it; `false` when the write failed.
+    // Appends a finished run to the ledger and hands it on; `false` when the write failed.
     let write = |run: FinishedRun| {
-        let steps = run.record.total_steps;
         // Serialise outside the lock: the lock is held only for the write.
         let entry = LedgerEntry::new(&hash, run);
         let line = entry.to_line();
@@ -86,60 +156,120 @@ pub fn execute(
             return false;
         }
         on_written(entry);
-        let n = done.fetch_add(1, Ordering::Relaxed) + 1;
-        let total_steps = env_steps.fetch_add(steps, Ordering::Relaxed) + steps;
-        let in_flight = started.load(Ordering::Relaxed).saturating_sub(n);
-        on_progress(Progress {
-            done: n,
-            in_flight,
-            env_steps: total_steps,
-        });
         true
     };
-    let start = |_run_id| {
-        if flags.stop.load(Ordering::Relaxed) {
-            return false;
-        }
-        started.fetch_add(1, Ordering::Relaxed);
-        true
-    };
-    pool.install(|| {
-        // Each worker trains its runs in lanes, taking the next pending run whenever a lane is
-        // free.
-        let cartpole = experiment.cartpole_trainings();
-        let grid = experiment.grid_trainings();
-        let cursor = AtomicUsize::new(0);
-        rayon::scope(|scope| {
-            for _ in 0..jobs {
-                scope.spawn(|_| {
-                    let mut taken = 0u64;
-                    let mut written = 0u64;
-                    let mut next = || {
-                        let id = *pending.get(cursor.fetch_add(1, Ordering::Relaxed))?;
-                        start(id).then(|| {
-                            taken += 1;
-                            id
-                        })
-                    };
-                    let mut done_one = |run| written += u64::from(write(run));
-                    if experiment.is_cartpole() {
-                        experiment.run_lanes(&cartpole, &mut next, &flags.abandon, &mut done_one);
-                    } else {
-                        experiment.run_grid_lanes(&grid, &mut next, &flags.abandon, &mut done_one);
-                    }
-                    // Runs dropped (abandoned, or their write failed) are no longer in flight.
-                    started.fetch_sub(taken - written, Ordering::Relaxed);
-                });
+    // Every thread of the pool is a worker, started at once (a broadcast, not jobs to steal):
+    // it trains its runs in lanes, taking the next pending run whenever a lane is free.
+    let cartpole = experiment.cartpole_trainings();
+    let grid = experiment.grid_trainings();
+    let cursor = CacheLine(AtomicUsize::new(0));
+    pool.broadcast(|_| {
+        let tally = Tally::new();
+        let mut next = || {
+            let id = *pending.get(cursor.0.fetch_add(1, Ordering::Relaxed))?;
+            if flags.stop.load(Ordering::Relaxed) {
+                return None;
             }
-        });
+            tally.taken.set(tally.taken.get() + 1);
+            Some(id)
+        };
+        let mut done_one = |run: FinishedRun| {
+            let steps = run.record.total_steps;
+            if write(run) {
+                tally.written.set(tally.written.get() + 1);
+                tally.steps.set(tally.steps.get() + steps);
+                if tally.since.get().elapsed() >= PUBLISH_EVERY {
+                    tally.publish(&counters, on_progress);
+                }
+            }
+        };
+        if experiment.is_cartpole() {
+            experiment.run_lanes(&cartpole, &mut next, &flags.abandon, &mut done_one);
+        } else {
+            experiment.run_grid_lanes(&grid, &mut next, &flags.abandon, &mut done_one);
+        }
+        // Runs dropped (abandoned, or their write failed) are no longer in flight.
+        tally.taken.set(tally.written.get());
+        tally.publish(&counters, on_progress);
     });
     if let Some(e) = write_error.into_inner().expect("error lock") {
         return Err(Error::io(format!("appending to {}", path.display()), e));
     }
-    let runs = done.load(Ordering::SeqCst);
+    let runs = counters.0.done.load(Ordering::SeqCst);
     Ok(Executed {
         runs,
-        env_steps: env_steps.load(Ordering::SeqCst),
+        env_steps: counters.0.env_steps.load(Ordering::SeqCst),
         stopped: runs < pending.len() as u64,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two workers publishing at different moments: the shared counts and the progress
+    /// reported are the sums of what each has published, and a worker that ends with runs
+    /// dropped takes them off the runs in flight.
+    #[test]
+    fn publications_add_up_and_dropped_runs_leave_the_runs_in_flight() {
+        let counters = CacheLine(Counters::default());
+        let seen = Mutex::new(Vec::new());
+        let on_progress = |p: Progress| seen.lock().unwrap().push(p);
+        let (a, b) = (Tally::new(), Tally::new());
+        // a: 3 taken, 2 written (10 and 20 steps).
+        a.taken.set(3);
+        a.written.set(2);
+        a.steps.set(30);
+        a.publish(&counters, &on_progress);
+        // b: 5 taken, 1 written (7 steps).
+        b.taken.set(5);
+        b.written.set(1);
+        b.steps.set(7);
+        b.publish(&counters, &on_progress);
+        // a again: one more written (5 steps), then nothing new: publishing twice adds nothing.
+        a.written.set(3);
+        a.steps.set(35);
+        a.publish(&counters, &on_progress);
+        a.publish(&counters, &on_progress);
+        // b ends with 4 of its runs dropped (abandoned): taken falls back to written.
+        b.taken.set(b.written.get());
+        b.publish(&counters, &on_progress);
+        let seen = seen.into_inner().unwrap();
+        let expected = [
+            Progress {
+                done: 2,
+                in_flight: 1,
+                env_steps: 30,
+            },
+            Progress {
+                done: 3,
+                in_flight: 5,
+                env_steps: 37,
+            },
+            Progress {
+                done: 4,
+                in_flight: 4,
+                env_steps: 42,
+            },
+            Progress {
+                done: 4,
+                in_flight: 4,
+                env_steps: 42,
+            },
+            Progress {
+                done: 4,
+                in_flight: 0,
+                env_steps: 42,
+            },
+        ];
+        assert_eq!(seen, expected);
+        assert_eq!(counters.0.started.load(Ordering::SeqCst), 4);
+    }
+
+    #[test]
+    fn the_stop_flags_and_the_counters_have_cache_lines_of_their_own() {
+        assert_eq!(std::mem::align_of::<StopFlags>(), 128);
+        assert_eq!(std::mem::size_of::<StopFlags>(), 128);
+        assert_eq!(std::mem::align_of::<CacheLine<Counters>>(), 128);
+    }
 }

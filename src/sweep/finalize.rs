@@ -4,6 +4,7 @@
 
 use std::time::SystemTime;
 
+use rayon::prelude::*;
 use serde_json::{Value, json};
 
 use crate::error::{Error, Result};
@@ -162,13 +163,18 @@ impl Collection {
         }
     }
 
-    /// Merges a worker's fold, its sums and the entries it still holds, into the collection.
-    pub fn merge(&mut self, mut fold: WorkerFold) {
-        self.take_batch(&mut fold);
-        for (mine, theirs) in self.histograms.iter_mut().zip(fold.histograms) {
-            for (a, b) in mine.iter_mut().zip(theirs) {
-                a.merge(b);
-            }
+    /// Merges the workers' folds, their sums and the entries they still hold, into the
+    /// collection. The sums are merged block by block in parallel on the current rayon pool:
+    /// run as the stage's last step, on its workers, this is the only part of the collecting
+    /// that is not spread over the runs.
+    pub fn merge(&mut self, folds: Vec<WorkerFold>) {
+        for mut fold in folds {
+            self.take_batch(&mut fold);
+            let mine: Vec<&mut BlockHistogram> = self.histograms.iter_mut().flatten().collect();
+            let theirs: Vec<BlockHistogram> = fold.histograms.into_iter().flatten().collect();
+            mine.into_par_iter()
+                .zip(theirs)
+                .for_each(|(mine, theirs)| mine.merge(theirs));
         }
     }
 

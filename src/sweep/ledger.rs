@@ -47,9 +47,14 @@ impl LedgerEntry {
 
     /// The entry as one ledger line, newline included.
     pub fn to_line(&self) -> String {
-        let mut line = serde_json::to_string(self).expect("a ledger entry serialises");
-        line.push('\n');
-        line
+        // Sized once for the record and a few bytes per number, rather than grown (and
+        // copied) from serde_json's 128 bytes several times per run.
+        let values: usize = self.curves.iter().map(Vec::len).sum();
+        let states = self.impulse.as_ref().map_or(0, Vec::len);
+        let mut line = Vec::with_capacity(512 + 6 * values + 32 * states);
+        serde_json::to_writer(&mut line, self).expect("a ledger entry serialises");
+        line.push(b'\n');
+        String::from_utf8(line).expect("serde_json writes UTF-8")
     }
 }
 
