@@ -225,6 +225,50 @@ fn sigint_stops_cleanly_and_prints_the_resume_command() {
     );
 }
 
+/// Grid runs finish every few microseconds and each worker appends them every 20 ms: a stop
+/// must still leave every run it counts as saved in the ledger, and nothing else.
+#[test]
+fn sigint_amid_fast_runs_saves_exactly_the_runs_it_reports() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = repo("sweeps/epsilon.toml");
+    let more = ["--set", "replicates=3000", "--no-report", "--jobs", "2"];
+    let whole = dir.path().join("whole");
+    run_sweep(&spec, &whole, &more);
+    let out = dir.path().join("int");
+    let child = std::process::Command::new(assert_cmd::cargo::cargo_bin("srl-sweep"))
+        .arg("run")
+        .arg(&spec)
+        .arg("--out")
+        .arg(&out)
+        .args(more)
+        .arg("--quiet")
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    wait_for_runs(&out, 1);
+    let status = std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let output = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8(output.stderr).unwrap();
+    assert_eq!(output.status.code(), Some(130), "{stderr}");
+    let saved: usize = stderr
+        .split("interrupted: ")
+        .nth(1)
+        .and_then(|rest| rest.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no count of saved runs in {stderr}"));
+    assert_eq!(saved, ledger_lines(&out), "{stderr}");
+    assert!((1..30_000).contains(&saved), "{saved} runs saved");
+    run_sweep(&spec, &out, &[&more[..], &["--resume"]].concat());
+    for f in ["runs.csv", "curves.csv"] {
+        assert_eq!(read(&whole.join(f)), read(&out.join(f)), "{f}");
+    }
+}
+
 #[test]
 fn resume_refuses_a_different_spec() {
     let dir = tempfile::tempdir().unwrap();

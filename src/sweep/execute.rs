@@ -2,7 +2,7 @@
 //! installs a signal handler or owns global state: the caller hands in the stop flags and a
 //! progress callback.
 
-use std::cell::Cell;
+use std::cell::{Cell, RefCell};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
@@ -33,8 +33,9 @@ impl StopFlags {
     }
 }
 
-/// How far an execution has got; passed to the progress callback by each worker every
-/// [`PUBLISH_EVERY`] of its time (and when it ends), with the runs of every worker so far.
+/// How far an execution has got; passed to the progress callback by each worker whenever it
+/// appends to the ledger (every [`FLUSH_EVERY`] of its time, and when it ends), with the runs
+/// of every worker so far.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Progress {
     /// Runs finished and written.
@@ -56,10 +57,17 @@ pub struct Executed {
     pub stopped: bool,
 }
 
-/// How often a worker adds its finished runs to the shared counts and reports progress: once
-/// per this much of its time rather than after every run, so that between their ledger appends
-/// the workers write nothing another worker reads.
-pub const PUBLISH_EVERY: Duration = Duration::from_millis(20);
+/// How often a worker appends its finished runs to the ledger, adds them to the shared counts
+/// and reports progress: once per this much of its time (or [`FLUSH_BYTES`] of lines) rather
+/// than after every run. Appends from two cores to one file cost each core twice what they
+/// cost one (the kernel's file and page state moves between them with every `write`), and
+/// between appends the workers write nothing another worker reads. A run whose training took
+/// longer is appended as soon as it finishes; a kill that allows no clean stop (SIGKILL)
+/// loses at most this much of each worker's computing.
+pub const FLUSH_EVERY: Duration = Duration::from_millis(20);
+
+/// The most lines (in bytes) a worker holds before appending them, whatever the time.
+pub const FLUSH_BYTES: usize = 1 << 20;
 
 /// A value on cache lines of its own (128 bytes: adjacent lines are fetched in pairs), so
 /// that writes to it never take a line another thread is reading for something else.
@@ -67,7 +75,7 @@ pub const PUBLISH_EVERY: Duration = Duration::from_millis(20);
 #[derive(Debug, Default)]
 pub struct CacheLine<T>(pub T);
 
-/// The counts every worker adds its runs to, a publication at a time.
+/// The counts every worker adds its runs to, a flush at a time.
 #[derive(Debug, Default)]
 struct Counters {
     /// Runs taken (those dropped are taken off again).
@@ -78,28 +86,56 @@ struct Counters {
     env_steps: AtomicU64,
 }
 
-/// One worker's runs (its own thread's, hence `Cell`s): how many it took and wrote and their
-/// steps, in all, and what of these it has added to the shared [`Counters`].
+/// One worker's state (its own thread's, hence cells): the lines of its finished runs not
+/// yet in the ledger, its runs taken and written in all, and what of these it has added to
+/// the shared [`Counters`].
 #[derive(Debug)]
-struct Tally {
+struct Worker {
+    lines: RefCell<String>,
+    /// Runs in `lines`, and their steps.
+    queued: Cell<(u64, u64)>,
     taken: Cell<u64>,
     written: Cell<u64>,
     steps: Cell<u64>,
-    /// (taken, written, steps) at the last publication.
+    /// (taken, written, steps) when it last published.
     published: Cell<(u64, u64, u64)>,
-    /// When it last published.
+    /// When it last flushed.
     since: Cell<Instant>,
 }
 
-impl Tally {
+impl Worker {
     fn new() -> Self {
-        Tally {
+        Worker {
+            lines: RefCell::new(String::new()),
+            queued: Cell::new((0, 0)),
             taken: Cell::new(0),
             written: Cell::new(0),
             steps: Cell::new(0),
             published: Cell::new((0, 0, 0)),
             since: Cell::new(Instant::now()),
         }
+    }
+
+    /// Queues a finished run's ledger line; whether it is time to flush.
+    fn queue(&self, line: &str, steps: u64) -> bool {
+        let mut lines = self.lines.borrow_mut();
+        lines.push_str(line);
+        let (runs, queued_steps) = self.queued.get();
+        self.queued.set((runs + 1, queued_steps + steps));
+        lines.len() >= FLUSH_BYTES || self.since.get().elapsed() >= FLUSH_EVERY
+    }
+
+    /// Appends the queued lines with `append` (one `write`) and counts them as written if it
+    /// succeeded (else they are dropped).
+    fn flush(&self, append: &dyn Fn(&str) -> bool) {
+        let mut lines = self.lines.borrow_mut();
+        let (runs, steps) = self.queued.replace((0, 0));
+        if !lines.is_empty() && append(&lines) {
+            self.written.set(self.written.get() + runs);
+            self.steps.set(self.steps.get() + steps);
+        }
+        lines.clear();
+        self.since.set(Instant::now());
     }
 
     /// Adds what changed since the last publication to `counters` and reports the totals.
@@ -116,7 +152,6 @@ impl Tally {
         let done = c.done.fetch_add(written - written_0, Ordering::Relaxed) + (written - written_0);
         let env_steps =
             c.env_steps.fetch_add(steps - steps_0, Ordering::Relaxed) + (steps - steps_0);
-        self.since.set(Instant::now());
         on_progress(Progress {
             done,
             in_flight: started.saturating_sub(done),
@@ -125,11 +160,12 @@ impl Tally {
     }
 }
 
-/// Runs `pending` on `pool`, one worker per thread, appending each finished run to `ledger` at
-/// once and then handing it to `on_written` (to fold into what the outputs need, so the ledger
-/// is never read back). A write error stops the execution and is returned. The caller owns the
-/// pool, so that what it does with the runs afterwards (merging the workers' folds) runs on
-/// the same threads.
+/// Runs `pending` on `pool`, one worker per thread. Each finished run is handed to
+/// `on_finished` (to fold into what the outputs need, so the ledger is never read back) and
+/// its line queued; each worker appends its queued lines to `ledger` every [`FLUSH_EVERY`]
+/// and when it ends, whatever stopped it. A write error stops the execution and is returned.
+/// The caller owns the pool, so that what it does with the runs afterwards (merging the
+/// workers' folds) runs on the same threads.
 pub fn execute(
     experiment: &Experiment,
     pending: &[u64],
@@ -137,26 +173,21 @@ pub fn execute(
     ledger: &mut LedgerWriter,
     flags: &StopFlags,
     on_progress: &(dyn Fn(Progress) + Sync),
-    on_written: &(dyn Fn(LedgerEntry) + Sync),
+    on_finished: &(dyn Fn(LedgerEntry) + Sync),
 ) -> Result<Executed> {
     let hash = canonical::hash(experiment.spec());
     let counters = CacheLine(Counters::default());
     let write_error: Mutex<Option<std::io::Error>> = Mutex::new(None);
     let path = ledger.path().to_path_buf();
     let ledger = Mutex::new(ledger);
-    // Appends a finished run to the ledger and hands it on; `false` when the write failed.
-    let write = |run: FinishedRun| {
-        // Serialise outside the lock: the lock is held only for the write.
-        let entry = LedgerEntry::new(&hash, run);
-        let line = entry.to_line();
-        let written = ledger.lock().expect("ledger lock").append(&line);
-        if let Err(e) = written {
+    // Appends whole lines in one `write`; `false` (and a stop) when it failed.
+    let append = |lines: &str| match ledger.lock().expect("ledger lock").append(lines) {
+        Ok(()) => true,
+        Err(e) => {
             *write_error.lock().expect("error lock") = Some(e);
             flags.stop.store(true, Ordering::SeqCst);
-            return false;
+            false
         }
-        on_written(entry);
-        true
     };
     // Every thread of the pool is a worker, started at once (a broadcast, not jobs to steal):
     // it trains its runs in lanes, taking the next pending run whenever a lane is free.
@@ -164,23 +195,24 @@ pub fn execute(
     let grid = experiment.grid_trainings();
     let cursor = CacheLine(AtomicUsize::new(0));
     pool.broadcast(|_| {
-        let tally = Tally::new();
+        let worker = Worker::new();
         let mut next = || {
             let id = *pending.get(cursor.0.fetch_add(1, Ordering::Relaxed))?;
             if flags.stop.load(Ordering::Relaxed) {
                 return None;
             }
-            tally.taken.set(tally.taken.get() + 1);
+            worker.taken.set(worker.taken.get() + 1);
             Some(id)
         };
         let mut done_one = |run: FinishedRun| {
             let steps = run.record.total_steps;
-            if write(run) {
-                tally.written.set(tally.written.get() + 1);
-                tally.steps.set(tally.steps.get() + steps);
-                if tally.since.get().elapsed() >= PUBLISH_EVERY {
-                    tally.publish(&counters, on_progress);
-                }
+            // Serialised apart: the ledger's lock is held only for the write.
+            let entry = LedgerEntry::new(&hash, run);
+            let flush = worker.queue(&entry.to_line(), steps);
+            on_finished(entry);
+            if flush {
+                worker.flush(&append);
+                worker.publish(&counters, on_progress);
             }
         };
         if experiment.is_cartpole() {
@@ -188,9 +220,11 @@ pub fn execute(
         } else {
             experiment.run_grid_lanes(&grid, &mut next, &flags.abandon, &mut done_one);
         }
-        // Runs dropped (abandoned, or their write failed) are no longer in flight.
-        tally.taken.set(tally.written.get());
-        tally.publish(&counters, on_progress);
+        // Whatever stopped it, the queued lines go in; runs dropped (abandoned, or their write
+        // failed) are no longer in flight.
+        worker.flush(&append);
+        worker.taken.set(worker.written.get());
+        worker.publish(&counters, on_progress);
     });
     if let Some(e) = write_error.into_inner().expect("error lock") {
         return Err(Error::io(format!("appending to {}", path.display()), e));
@@ -215,7 +249,7 @@ mod tests {
         let counters = CacheLine(Counters::default());
         let seen = Mutex::new(Vec::new());
         let on_progress = |p: Progress| seen.lock().unwrap().push(p);
-        let (a, b) = (Tally::new(), Tally::new());
+        let (a, b) = (Worker::new(), Worker::new());
         // a: 3 taken, 2 written (10 and 20 steps).
         a.taken.set(3);
         a.written.set(2);
@@ -264,6 +298,38 @@ mod tests {
         ];
         assert_eq!(seen, expected);
         assert_eq!(counters.0.started.load(Ordering::SeqCst), 4);
+    }
+
+    /// Queued lines go out in one append and count as written only when it succeeds.
+    #[test]
+    fn queued_lines_are_appended_at_once_and_dropped_if_the_append_fails() {
+        let appended = Mutex::new(Vec::new());
+        let ok = |lines: &str| {
+            appended.lock().unwrap().push(lines.to_string());
+            true
+        };
+        let worker = Worker::new();
+        worker.taken.set(3);
+        assert!(!worker.queue("{\"run_id\":1}\n", 10));
+        assert!(!worker.queue("{\"run_id\":2}\n", 20));
+        worker.flush(&ok);
+        assert_eq!(
+            appended.lock().unwrap().as_slice(),
+            ["{\"run_id\":1}\n{\"run_id\":2}\n"]
+        );
+        assert_eq!((worker.written.get(), worker.steps.get()), (2, 30));
+        // Nothing queued: nothing appended.
+        worker.flush(&ok);
+        assert_eq!(appended.lock().unwrap().len(), 1);
+        // A failed append drops its runs.
+        worker.queue("{\"run_id\":3}\n", 5);
+        worker.flush(&|_| false);
+        assert_eq!((worker.written.get(), worker.steps.get()), (2, 30));
+        assert_eq!(worker.queued.get(), (0, 0));
+        assert!(worker.lines.borrow().is_empty());
+        // Time to flush once FLUSH_EVERY has passed since the last one.
+        worker.since.set(Instant::now() - FLUSH_EVERY);
+        assert!(worker.queue("{\"run_id\":4}\n", 1));
     }
 
     #[test]

@@ -239,7 +239,9 @@ pub fn finished_runs(path: &Path, expect: &Expectation<'_>) -> Result<(Vec<bool>
     Ok((done, scan))
 }
 
-/// Appends ledger lines, one `write` call per run, so a finished run is on disk at once.
+/// Appends whole ledger lines, each batch in one `write` call (a short write is cut back, so
+/// the file never ends in part of a line). [`execute()`](super::execute()) hands it each
+/// worker's finished runs every [`FLUSH_EVERY`](super::execute::FLUSH_EVERY).
 #[derive(Debug)]
 pub struct LedgerWriter {
     file: File,
@@ -271,10 +273,10 @@ impl LedgerWriter {
         &self.path
     }
 
-    /// Appends one serialised line (see [`LedgerEntry::to_line`]) in a single `write`.
-    pub fn append(&mut self, line: &str) -> std::io::Result<()> {
-        let written = self.file.write(line.as_bytes())?;
-        if written == line.len() {
+    /// Appends serialised lines (see [`LedgerEntry::to_line`]) in a single `write`.
+    pub fn append(&mut self, lines: &str) -> std::io::Result<()> {
+        let written = self.file.write(lines.as_bytes())?;
+        if written == lines.len() {
             Ok(())
         } else {
             // A short write (disk full): never leave a partial record behind a complete one.
@@ -282,7 +284,7 @@ impl LedgerWriter {
             let _ = self.file.set_len(end - written as u64);
             Err(std::io::Error::new(
                 std::io::ErrorKind::WriteZero,
-                format!("wrote {written} of {} bytes", line.len()),
+                format!("wrote {written} of {} bytes", lines.len()),
             ))
         }
     }
