@@ -38,12 +38,16 @@ fn jobs_1_and_jobs_2_give_identical_runs_and_curves() {
     let spec = repo("sweeps/smoke.toml");
     run_sweep(&spec, &dir.path().join("j1"), &["--jobs", "1"]);
     run_sweep(&spec, &dir.path().join("j2"), &["--jobs", "2"]);
+    // Three workers' curve sums are merged in a tree of two rounds (one pair, then the odd one).
+    run_sweep(&spec, &dir.path().join("j3"), &["--jobs", "3"]);
     for f in ["runs.csv", "curves.csv"] {
-        assert_eq!(
-            read(&dir.path().join("j1").join(f)),
-            read(&dir.path().join("j2").join(f)),
-            "{f}"
-        );
+        for other in ["j2", "j3"] {
+            assert_eq!(
+                read(&dir.path().join("j1").join(f)),
+                read(&dir.path().join(other).join(f)),
+                "{f} of {other}"
+            );
+        }
     }
     let runs = String::from_utf8(read(&dir.path().join("j1/runs.csv"))).unwrap();
     assert!(runs.starts_with("run_id,cell_id,task,epsilon,alpha,gamma,supervisor_fraction,advice_episodes,waypoints,replicate,seed,episodes,converged,e_conv,e_find,total_steps\n"));

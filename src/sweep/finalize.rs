@@ -65,6 +65,16 @@ fn fold_curves(
     }
 }
 
+/// Adds the histograms `from` into `into`, block by block (the larger table of each pair is
+/// kept, so sums merged into an empty collection are moved, not copied).
+fn merge_sums(into: &mut [Vec<BlockHistogram>], from: Vec<Vec<BlockHistogram>>) {
+    for (mine, theirs) in into.iter_mut().zip(from) {
+        for (a, b) in mine.iter_mut().zip(theirs) {
+            a.merge(b);
+        }
+    }
+}
+
 fn empty_histograms(experiment: &Experiment) -> Vec<Vec<BlockHistogram>> {
     let metrics = experiment.curve_metrics();
     experiment
@@ -164,17 +174,22 @@ impl Collection {
     }
 
     /// Merges the workers' folds, their sums and the entries they still hold, into the
-    /// collection. The sums are merged block by block in parallel on the current rayon pool:
-    /// run as the stage's last step, on its workers, this is the only part of the collecting
-    /// that is not spread over the runs.
+    /// collection. The sums are merged pairwise in parallel on the current rayon pool (a tree:
+    /// ⌈log₂ jobs⌉ rounds of one merge each, where one after another would take jobs − 1),
+    /// then into the collection's. Run as the stage's last step, on its workers, this is the
+    /// only part of the collecting that is not spread over the runs.
     pub fn merge(&mut self, folds: Vec<WorkerFold>) {
+        let mut sums = Vec::with_capacity(folds.len());
         for mut fold in folds {
             self.take_batch(&mut fold);
-            let mine: Vec<&mut BlockHistogram> = self.histograms.iter_mut().flatten().collect();
-            let theirs: Vec<BlockHistogram> = fold.histograms.into_iter().flatten().collect();
-            mine.into_par_iter()
-                .zip(theirs)
-                .for_each(|(mine, theirs)| mine.merge(theirs));
+            sums.push(fold.histograms);
+        }
+        let merged = sums.into_par_iter().reduce_with(|mut a, b| {
+            merge_sums(&mut a, b);
+            a
+        });
+        if let Some(merged) = merged {
+            merge_sums(&mut self.histograms, merged);
         }
     }
 
