@@ -136,17 +136,32 @@ fn ledger_lines(out: &Path) -> usize {
     std::fs::read_to_string(out.join("ledger.jsonl")).map_or(0, |t| t.matches('\n').count())
 }
 
-fn start_slow(spec: &Path, out: &Path) -> std::process::Child {
+/// Starts `srl-sweep run SPEC --out OUT --quiet ARGS` in the background, stderr piped.
+fn start(spec: &Path, out: &Path, args: &[&str]) -> std::process::Child {
     std::process::Command::new(assert_cmd::cargo::cargo_bin("srl-sweep"))
         .arg("run")
         .arg(spec)
         .arg("--out")
         .arg(out)
-        .args(["--jobs", "1", "--quiet"])
+        .arg("--quiet")
+        .args(args)
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
         .unwrap()
+}
+
+fn start_slow(spec: &Path, out: &Path) -> std::process::Child {
+    start(spec, out, &["--jobs", "1"])
+}
+
+/// Sends SIGINT to `child`.
+fn interrupt(child: &std::process::Child) {
+    let status = std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
 }
 
 fn wait_for_runs(out: &Path, n: usize) {
@@ -208,11 +223,7 @@ fn sigint_stops_cleanly_and_prints_the_resume_command() {
     let out = dir.path().join("int");
     let child = start_slow(&spec, &out);
     wait_for_runs(&out, 3);
-    let status = std::process::Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(status.success());
+    interrupt(&child);
     let output = child.wait_with_output().unwrap();
     assert_eq!(output.status.code(), Some(130));
     let stderr = String::from_utf8(output.stderr).unwrap();
@@ -239,23 +250,9 @@ fn sigint_amid_fast_runs_saves_exactly_the_runs_it_reports() {
     let whole = dir.path().join("whole");
     run_sweep(&spec, &whole, &more);
     let out = dir.path().join("int");
-    let child = std::process::Command::new(assert_cmd::cargo::cargo_bin("srl-sweep"))
-        .arg("run")
-        .arg(&spec)
-        .arg("--out")
-        .arg(&out)
-        .args(more)
-        .arg("--quiet")
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let child = start(&spec, &out, &more);
     wait_for_runs(&out, 1);
-    let status = std::process::Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(status.success());
+    interrupt(&child);
     let output = child.wait_with_output().unwrap();
     let stderr = String::from_utf8(output.stderr).unwrap();
     assert_eq!(output.status.code(), Some(130), "{stderr}");
