@@ -443,8 +443,7 @@ impl Stage<'_> {
                     d.update(p);
                 }
             },
-            &|entry| {
-                let worker = rayon::current_thread_index().unwrap_or(0) % folds.len();
+            &|worker, entry| {
                 let mut fold = folds[worker].0.lock().expect("worker fold");
                 if fold.add(entry) {
                     collection.lock().expect("collection").take_batch(&mut fold);

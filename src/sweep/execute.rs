@@ -161,9 +161,10 @@ impl Worker {
 }
 
 /// Runs `pending` on `pool`, one worker per thread. Each finished run is handed to
-/// `on_finished` (to fold into what the outputs need, so the ledger is never read back) and
-/// its line queued; each worker appends its queued lines to `ledger` every [`FLUSH_EVERY`]
-/// and when it ends, whatever stopped it. A write error stops the execution and is returned.
+/// `on_finished` with its worker's index, `0..` the pool's threads (to fold into what the
+/// outputs need, each worker apart, so the ledger is never read back), and its line queued;
+/// each worker appends its queued lines to `ledger` every [`FLUSH_EVERY`] and when it ends,
+/// whatever stopped it. A write error stops the execution and is returned.
 /// The caller owns the pool, so that what it does with the runs afterwards (merging the
 /// workers' folds) runs on the same threads.
 pub fn execute(
@@ -173,7 +174,7 @@ pub fn execute(
     ledger: &mut LedgerWriter,
     flags: &StopFlags,
     on_progress: &(dyn Fn(Progress) + Sync),
-    on_finished: &(dyn Fn(LedgerEntry) + Sync),
+    on_finished: &(dyn Fn(usize, LedgerEntry) + Sync),
 ) -> Result<Executed> {
     let hash = canonical::hash(experiment.spec());
     let counters = CacheLine(Counters::default());
@@ -194,7 +195,7 @@ pub fn execute(
     let cartpole = experiment.cartpole_trainings();
     let grid = experiment.grid_trainings();
     let cursor = CacheLine(AtomicUsize::new(0));
-    pool.broadcast(|_| {
+    pool.broadcast(|context| {
         let worker = Worker::new();
         let mut next = || {
             let id = *pending.get(cursor.0.fetch_add(1, Ordering::Relaxed))?;
@@ -209,7 +210,7 @@ pub fn execute(
             // Serialised apart: the ledger's lock is held only for the write.
             let entry = LedgerEntry::new(&hash, run);
             let flush = worker.queue(&entry.to_line(), steps);
-            on_finished(entry);
+            on_finished(context.index(), entry);
             if flush {
                 worker.flush(&append);
                 worker.publish(&counters, on_progress);
