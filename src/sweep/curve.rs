@@ -6,6 +6,8 @@
 //! gives the mean, its t-interval and the type-7 quartiles of the block means whatever order the
 //! runs arrive in (threads, shards, resumes).
 
+use std::collections::BTreeMap;
+
 use statrs::distribution::{ContinuousCDF, StudentsT};
 
 /// Block layout of a curve: its `items` (training episodes, or evaluations) split into blocks
@@ -137,16 +139,29 @@ pub struct BlockSummary {
 ///
 /// The counts live in an open-addressed table (linear probing, at most half full), so that
 /// folding in a run costs a multiplication and a probe or two per block; a `BTreeMap` walked
-/// scattered nodes instead, 7% of a grid sweep's CPU. The sums are put in order only where
-/// order matters (the quantiles), once per summary.
+/// scattered nodes instead, 7% of a grid sweep's CPU. A slot is a 32-bit sum and a 32-bit
+/// count, 8 bytes: a sweep's tables are bigger than a core's cache (about 1500 per worker for
+/// `sweeps/epsilon.toml`), and at 16 bytes a slot they took twice the memory traffic to fold
+/// into and to merge. What does not fit a slot (a sum of 2³² or more, a count that would pass
+/// 2³² − 1) is counted exactly in a side map, which real sweeps leave empty. The sums are put
+/// in order only where order matters (the quantiles), once per summary.
 #[derive(Debug, Clone, Default)]
 pub struct BlockHistogram {
-    /// (sum, count) slots; a count of 0 marks a free slot. Empty, or a power of two long.
-    slots: Vec<(u64, u64)>,
-    /// Distinct sums held.
+    /// Empty, or a power of two long.
+    slots: Vec<Slot>,
+    /// Distinct sums in `slots`.
     distinct: usize,
     /// Runs counted.
     n: u64,
+    /// Counts that do not fit a slot, by sum; a sum's count is its slot's plus this.
+    overflow: BTreeMap<u64, u64>,
+}
+
+/// A slot of a [`BlockHistogram`]'s table; a count of 0 marks a free slot.
+#[derive(Debug, Clone, Copy, Default)]
+struct Slot {
+    sum: u32,
+    count: u32,
 }
 
 impl PartialEq for BlockHistogram {
@@ -168,7 +183,7 @@ impl BlockHistogram {
         if other.distinct > self.distinct {
             std::mem::swap(self, &mut other);
         }
-        for &(v, c) in other.occupied() {
+        for (v, c) in other.pairs() {
             self.add_count(v, c);
         }
     }
@@ -180,60 +195,85 @@ impl BlockHistogram {
 
     /// Counts `count` (≥ 1) more runs whose sum is `sum`.
     fn add_count(&mut self, sum: u64, count: u64) {
+        self.n += count;
+        let (Ok(key), Ok(narrow)) = (u32::try_from(sum), u32::try_from(count)) else {
+            *self.overflow.entry(sum).or_default() += count;
+            return;
+        };
         if 2 * (self.distinct + 1) > self.slots.len() {
             self.grow();
         }
         let mask = self.slots.len() - 1;
-        let mut i = Self::home(sum, mask);
+        let mut i = Self::home(key, mask);
         loop {
             let slot = &mut self.slots[i];
-            if slot.1 == 0 {
-                *slot = (sum, count);
+            if slot.count == 0 {
+                *slot = Slot {
+                    sum: key,
+                    count: narrow,
+                };
                 self.distinct += 1;
-                break;
+                return;
             }
-            if slot.0 == sum {
-                slot.1 += count;
-                break;
+            if slot.sum == key {
+                match slot.count.checked_add(narrow) {
+                    Some(total) => slot.count = total,
+                    None => *self.overflow.entry(sum).or_default() += count,
+                }
+                return;
             }
             i = (i + 1) & mask;
         }
-        self.n += count;
     }
 
     /// The first slot to probe for `sum` in a table of `mask + 1` slots (Fibonacci hashing:
     /// the high bits of the product, so that nearby sums spread out).
-    fn home(sum: u64, mask: usize) -> usize {
+    fn home(sum: u32, mask: usize) -> usize {
         let bits = mask.count_ones();
         if bits == 0 {
             return 0;
         }
-        (sum.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> (64 - bits)) as usize
+        (u64::from(sum).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> (64 - bits)) as usize
     }
 
     /// Doubles the table (8 slots at first) and puts every sum back.
     fn grow(&mut self) {
         let len = (self.slots.len() * 2).max(8);
-        let old = std::mem::replace(&mut self.slots, vec![(0, 0); len]);
+        let old = std::mem::replace(&mut self.slots, vec![Slot::default(); len]);
         let mask = len - 1;
-        for (v, c) in old.into_iter().filter(|&(_, c)| c > 0) {
-            let mut i = Self::home(v, mask);
-            while self.slots[i].1 != 0 {
+        for slot in old.into_iter().filter(|s| s.count > 0) {
+            let mut i = Self::home(slot.sum, mask);
+            while self.slots[i].count != 0 {
                 i = (i + 1) & mask;
             }
-            self.slots[i] = (v, c);
+            self.slots[i] = slot;
         }
     }
 
-    /// The (sum, count) pairs held, in no particular order.
-    fn occupied(&self) -> impl Iterator<Item = &(u64, u64)> {
-        self.slots.iter().filter(|&&(_, c)| c > 0)
+    /// The (sum, count) pairs held, in no particular order; a sum whose count overflowed its
+    /// slot comes twice.
+    fn pairs(&self) -> impl Iterator<Item = (u64, u64)> + '_ {
+        let table = self
+            .slots
+            .iter()
+            .filter(|s| s.count > 0)
+            .map(|s| (u64::from(s.sum), u64::from(s.count)));
+        table.chain(self.overflow.iter().map(|(&v, &c)| (v, c)))
     }
 
-    /// The (sum, count) pairs in increasing order of the sum.
+    /// The (sum, count) pairs in increasing order of the sum, each sum once.
     fn sorted(&self) -> Vec<(u64, u64)> {
-        let mut pairs: Vec<(u64, u64)> = self.occupied().copied().collect();
+        let mut pairs: Vec<(u64, u64)> = self.pairs().collect();
         pairs.sort_unstable_by_key(|&(v, _)| v);
+        if !self.overflow.is_empty() {
+            pairs.dedup_by(|next, kept| {
+                let same = next.0 == kept.0;
+                if same {
+                    kept.1 += next.1;
+                }
+                same
+            });
+        }
         pairs
     }
 
@@ -269,7 +309,7 @@ impl BlockHistogram {
         }
         let len = f64::from(len);
         let (mut s1, mut s2) = (0u128, 0u128);
-        for &(v, c) in self.occupied() {
+        for (v, c) in self.pairs() {
             s1 += u128::from(v) * u128::from(c);
             s2 += u128::from(v) * u128::from(v) * u128::from(c);
         }
@@ -390,6 +430,49 @@ mod tests {
             (s.q1, s.median, s.q3),
             (type7(0.25), type7(0.5), type7(0.75))
         );
+    }
+
+    #[test]
+    fn counts_and_sums_beyond_32_bits_are_exact() {
+        // Counts past 2³² − 1 (a slot's limit) and sums of 2³² and more go to the side map;
+        // the totals, the order and the quartiles are those of the raw multiset.
+        let big = u64::from(u32::MAX);
+        let mut h = BlockHistogram::default();
+        h.add_count(7, big - 1);
+        h.add(7);
+        h.add(7); // the slot would pass 2³² − 1: this one goes to the side map
+        h.add_count(3, big + 5); // too big for a slot at once
+        h.add(1 << 40);
+        h.add(5);
+        assert_eq!(h.n(), (big + 1) + (big + 5) + 2);
+        assert_eq!(
+            h.sorted(),
+            vec![(3, big + 5), (5, 1), (7, big + 1), (1 << 40, 1)]
+        );
+        // n = 2³³ + 6 sums in order: 3 at ranks 0 ..= 2³² + 3, 5 at 2³² + 4, 7 at 2³² + 5 ..=
+        // 2³³ + 4, 2⁴⁰ last. Type 7 puts q1 at rank (n − 1)/4 ≈ 2³¹ (a 3), the median at
+        // 2³² + 2.5 (between two 3s), q3 at 3 · 2³¹ + 3.75 (between two 7s).
+        let (sorted, n) = (h.sorted(), h.n());
+        let quartiles = |p| BlockHistogram::quantile(&sorted, n, p);
+        assert_eq!(
+            (quartiles(0.25), quartiles(0.5), quartiles(0.75)),
+            (3.0, 3.0, 7.0)
+        );
+        // One more 5 and one more large sum move the median to rank 2³² + 3.5: between the last 3 and
+        // the first 5.
+        let mut shifted = h.clone();
+        shifted.add(5);
+        shifted.add(1 << 41);
+        let sorted = shifted.sorted();
+        assert_eq!(BlockHistogram::quantile(&sorted, shifted.n(), 0.5), 4.0);
+        // Merging splits nothing: the other way round gives the same counts.
+        let mut other = BlockHistogram::default();
+        other.add(5);
+        other.merge(h.clone());
+        let mut again = h.clone();
+        again.add(5);
+        assert_eq!(other, again);
+        assert_eq!(other.sorted()[1], (5, 2));
     }
 
     #[test]

@@ -65,6 +65,38 @@ fn fold_curves(
     }
 }
 
+/// Adds the block sums of `entries` to the histograms of their cells, a histogram at a time:
+/// the entries are taken cell by cell, and each of a cell's histograms gets the sums of all of
+/// them in a row. Runs come in schedule order, replicate-major, so consecutive runs touch
+/// every cell's histograms, more than a core's cache holds (1.4 MB for `sweeps/epsilon.toml`);
+/// in a row, each part of a histogram is fetched once per batch rather than once per run.
+/// Folded one run at a time, the sums took 6% of that sweep's CPU on a 2-core EPYC; a batch
+/// at a time, 3%. `order` is scratch space.
+fn fold_curves_of(
+    histograms: &mut [Vec<BlockHistogram>],
+    metrics: usize,
+    entries: &[LedgerEntry],
+    order: &mut Vec<u32>,
+) {
+    let cell = |i: u32| entries[i as usize].record.cell_id;
+    order.clear();
+    order.extend(0..entries.len() as u32);
+    order.sort_by_key(|&i| cell(i));
+    for group in order.chunk_by(|&a, &b| cell(a) == cell(b)) {
+        let cell_id = cell(group[0]);
+        for m in 0..metrics {
+            let blocks = &mut histograms[cell_id * metrics + m];
+            for (b, histogram) in blocks.iter_mut().enumerate() {
+                for &i in group {
+                    if let Some(&sum) = entries[i as usize].curves.get(m).and_then(|c| c.get(b)) {
+                        histogram.add(sum);
+                    }
+                }
+            }
+        }
+    }
+}
+
 /// Adds the histograms `from` into `into`, block by block (the larger table of each pair is
 /// kept, so sums merged into an empty collection are moved, not copied).
 fn merge_sums(into: &mut [Vec<BlockHistogram>], from: Vec<Vec<BlockHistogram>>) {
@@ -95,6 +127,10 @@ pub struct WorkerFold {
     histograms: Vec<Vec<BlockHistogram>>,
     metrics: usize,
     batch: Vec<LedgerEntry>,
+    /// Entries of `batch` whose curves are in `histograms`.
+    folded: usize,
+    /// Scratch: the batch's entries in the order they are folded.
+    order: Vec<u32>,
 }
 
 impl WorkerFold {
@@ -107,20 +143,31 @@ impl WorkerFold {
             histograms: empty_histograms(experiment),
             metrics: experiment.curve_metrics().len(),
             batch: Vec::with_capacity(Self::BATCH),
+            folded: 0,
+            order: Vec::with_capacity(Self::BATCH),
         }
     }
 
-    /// Folds in one written entry; returns whether the batch is full (hand it to the
-    /// collection with [`Collection::take_batch`]).
+    /// Folds in one written entry; returns whether the batch is full (its curves are then
+    /// folded in: hand its entries to the collection with [`Collection::take_batch`]).
     pub fn add(&mut self, entry: LedgerEntry) -> bool {
-        fold_curves(
+        self.batch.push(entry);
+        let full = self.batch.len() >= Self::BATCH;
+        if full {
+            self.fold_batch();
+        }
+        full
+    }
+
+    /// Folds the curves of the batch's entries not yet folded into the sums.
+    fn fold_batch(&mut self) {
+        fold_curves_of(
             &mut self.histograms,
             self.metrics,
-            entry.record.cell_id,
-            &entry.curves,
+            &self.batch[self.folded..],
+            &mut self.order,
         );
-        self.batch.push(entry);
-        self.batch.len() >= Self::BATCH
+        self.folded = self.batch.len();
     }
 }
 
@@ -168,6 +215,8 @@ impl Collection {
 
     /// Takes the entries `fold` holds (their curves are in its sums).
     pub fn take_batch(&mut self, fold: &mut WorkerFold) {
+        fold.fold_batch();
+        fold.folded = 0;
         for entry in fold.batch.drain(..) {
             self.add_folded(entry);
         }
@@ -178,7 +227,8 @@ impl Collection {
     /// ⌈log₂ jobs⌉ rounds of one merge each, where one after another would take jobs − 1),
     /// then into the collection's. Run as the stage's last step, on its workers, this is the
     /// only part of the collecting that is not spread over the runs.
-    pub fn merge(&mut self, folds: Vec<WorkerFold>) {
+    pub fn merge(&mut self, mut folds: Vec<WorkerFold>) {
+        folds.par_iter_mut().for_each(WorkerFold::fold_batch);
         let mut sums = Vec::with_capacity(folds.len());
         for mut fold in folds {
             self.take_batch(&mut fold);
@@ -456,6 +506,89 @@ mod tests {
         json!({"spec_hash": hash, "host": host, "jobs": 2, "runs_this_invocation": now,
                "runs_completed": completed, "start_time": "t", "end_time": "t",
                "wall_seconds": 1.0, "srl_version": "v", "git_commit": null})
+    }
+
+    /// A grid experiment of 3 epsilons (with and without the supervisor: 6 cells), 7 episodes
+    /// in blocks of 3 (the last one short).
+    fn six_cells() -> Experiment {
+        let text = "task = \"gridworld\"\nreplicates = 400\nepisodes = 7\ncurve_points = 3\n\
+                    [sweep]\nepsilon = [0.05, 0.1, 0.2]\n";
+        let spec =
+            crate::spec::Spec::parse(text, std::path::Path::new("t.toml"), &[], &[]).unwrap();
+        Experiment::new(spec).unwrap()
+    }
+
+    /// Run `k`'s ledger entry, in schedule order (cells in turn), with made-up block sums:
+    /// many repeats, some wide, a few curves cut short.
+    fn entry(experiment: &Experiment, k: u64) -> LedgerEntry {
+        let cells = experiment.cells().len() as u64;
+        let cell = &experiment.cells()[(k % cells) as usize];
+        let replicate = (k / cells) as u32;
+        let blocks = if k.is_multiple_of(17) { 2 } else { 3 };
+        let curve = (0..blocks)
+            .map(|b| match (k * 7 + b) % 5 {
+                0 => 1 << 33,
+                1 | 2 => 9 + b,
+                _ => (k * 31 + b) % 23,
+            })
+            .collect();
+        LedgerEntry {
+            spec_hash: "h".into(),
+            record: RunRecord {
+                run_id: experiment.run_id(cell, replicate),
+                cell_id: cell.id,
+                replicate,
+                seed: 0,
+                episodes: 7,
+                e_conv: None,
+                e_find: None,
+                total_steps: 1,
+                cartpole: None,
+            },
+            curves: vec![curve],
+            impulse: None,
+        }
+    }
+
+    #[test]
+    fn workers_folding_a_batch_at_a_time_count_what_one_run_at_a_time_counts() {
+        // 1000 runs over 6 cells through two workers' folds (full batches of 256 handed over,
+        // the rest merged at the end) against the same runs added one by one; and the counts
+        // of one histogram against a plain tally of its sums.
+        let e = six_cells();
+        assert_eq!(e.cells().len(), 6);
+        let mut one_by_one = Collection::new(&e, false);
+        let mut batched = Collection::new(&e, false);
+        let mut folds = vec![WorkerFold::new(&e), WorkerFold::new(&e)];
+        for k in 0..1000 {
+            one_by_one.add(entry(&e, k));
+            let fold = &mut folds[usize::from(k.is_multiple_of(3))];
+            if fold.add(entry(&e, k)) {
+                batched.take_batch(fold);
+            }
+        }
+        assert!(
+            folds.iter().all(|f| !f.batch.is_empty()),
+            "runs left for the merge"
+        );
+        batched.merge(folds);
+        assert_eq!(batched.runs(), 1000);
+        assert_eq!(batched.histograms, one_by_one.histograms);
+        let cells = e.cells().len() as u64;
+        let mut tally = std::collections::BTreeMap::<u64, u64>::new();
+        for k in (0..1000).filter(|k| k % cells == 1) {
+            if let Some(&sum) = entry(&e, k).curves[0].get(2) {
+                *tally.entry(sum).or_default() += 1;
+            }
+        }
+        let mut expected = BlockHistogram::default();
+        for (&sum, &count) in &tally {
+            for _ in 0..count {
+                expected.add(sum);
+            }
+        }
+        assert_eq!(batched.histograms[1][2], expected);
+        assert_eq!(expected.n(), tally.values().sum::<u64>());
     }
 
     #[test]
