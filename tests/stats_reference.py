@@ -176,6 +176,13 @@ for k, n in [(0, 30), (1, 30), (2, 30), (22, 30), (29, 30), (30, 30), (3, 100), 
     lo, hi = proportion_confint(k, n, alpha=0.05, method="agresti_coull")
     out["agresti_coull"].append({"k": k, "n": n, "lo": float(max(lo, 0.0)), "hi": float(min(hi, 1.0))})
 
+# Student's t quantiles over the degrees of freedom a sweep's cells reach (srl's t_quantile:
+# statrs up to 1000, a Cornish-Fisher expansion beyond).
+out["t_quantile"] = []
+for df in [1, 2, 3, 5, 10, 29, 99, 999, 1000, 1001, 1e4, 2e4, 5e4, 1e5, 1e6, 1e7, 1e8, 1e12]:
+    for p in (0.9, 0.95, 0.975, 0.995, 0.9995):
+        out["t_quantile"].append({"df": float(df), "p": p, "q": float(stats.t.ppf(p, df))})
+
 with open("tests/fixtures/stats_reference.json", "w") as f:
     json.dump(out, f, indent=1)
 print("wrote tests/fixtures/stats_reference.json")

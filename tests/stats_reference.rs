@@ -6,7 +6,8 @@ use srl::stats::bootstrap::{acceleration, bca_interval, percentile_interval};
 use srl::stats::compare::{holm, probability_of_improvement, welch_t_test};
 use srl::stats::resample::Jackknife;
 use srl::stats::{
-    KaplanMeier, TimeToEvent, agresti_coull, clopper_pearson, log_rank, t_interval, wilson,
+    KaplanMeier, TimeToEvent, agresti_coull, clopper_pearson, log_rank, t_interval, t_quantile,
+    wilson,
 };
 
 fn reference() -> Value {
@@ -46,6 +47,25 @@ fn close(got: f64, want: f64, tol: f64, what: &str) {
         (got - want).abs() <= tol * want.abs().max(1.0),
         "{what}: got {got}, want {want}"
     );
+}
+
+#[test]
+fn t_quantiles_match_scipy_at_every_degrees_of_freedom_a_sweep_reaches() {
+    // 1 to 10¹² degrees of freedom: statrs' own quantile drifts past 1000 (0.07 off at 10⁷)
+    // and does not return at 10⁸; the cells of a large sweep are there.
+    let r = reference();
+    let cases = r["t_quantile"].as_array().unwrap();
+    assert_eq!(cases.len(), 90);
+    for case in cases {
+        let (df, p) = (case["df"].as_f64().unwrap(), case["p"].as_f64().unwrap());
+        let want = case["q"].as_f64().unwrap();
+        close(
+            t_quantile(p, df),
+            want,
+            2e-12,
+            &format!("t quantile {p} at {df} df"),
+        );
+    }
 }
 
 #[test]

@@ -5,9 +5,9 @@
 //! the order (or the thread) in which they are computed.
 
 use rand::SeedableRng;
-use statrs::distribution::{ContinuousCDF, Normal, StudentsT};
+use statrs::distribution::{ContinuousCDF, Normal};
 
-use super::descriptive::quantile;
+use super::descriptive::{quantile, t_quantile};
 use super::resample::Jackknife;
 use crate::seed::{SrlRng, mix, stable_key};
 
@@ -51,9 +51,7 @@ pub fn expanded_confidence(confidence: f64, n: u64) -> f64 {
         return confidence;
     }
     let nf = n as f64;
-    let t = StudentsT::new(0.0, 1.0, nf - 1.0)
-        .expect("positive degrees of freedom")
-        .inverse_cdf(0.5 + confidence / 2.0);
+    let t = t_quantile(0.5 + confidence / 2.0, nf - 1.0);
     2.0 * Normal::standard().cdf((nf / (nf - 1.0)).sqrt() * t) - 1.0
 }
 

@@ -1,7 +1,7 @@
 //! Means, quantiles and the t-interval.
 
 use serde::Serialize;
-use statrs::distribution::{ContinuousCDF, StudentsT};
+use statrs::distribution::{ContinuousCDF, Normal, StudentsT};
 
 /// A two-sided confidence interval (criterion's naming).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -54,7 +54,34 @@ pub fn quantile(sorted: &[f64], p: f64) -> f64 {
     sorted[lo] + (h - lo as f64) * (sorted[hi] - sorted[lo])
 }
 
-/// Mean with the Student-t interval x̄ ± t_{n−1, (1+c)/2}·s/√n (statrs for the quantile).
+/// The p-quantile of Student's t with `df` degrees of freedom (`df` > 0, 0 < p < 1).
+///
+/// statrs' `inverse_cdf` agrees with scipy to about 5·10⁻¹³ up to 1000 degrees of freedom,
+/// but beyond that its root search drifts (10⁻⁸ off at 10⁴, 3·10⁻⁶ at 10⁵, 3·10⁻⁴ at 10⁶,
+/// 0.07 at 10⁷) and at 10⁸ it does not return. A cell of 10⁵ runs is an ordinary sweep, so
+/// above [`T_EXPANSION_DF`] the quantile is the Cornish–Fisher expansion of t about the
+/// normal quantile z (Abramowitz & Stegun 26.7.5) to the fourth power of 1/df, within
+/// 3·10⁻¹⁴ of scipy from 1000 degrees of freedom on (`tests/stats_reference.rs`).
+pub fn t_quantile(p: f64, df: f64) -> f64 {
+    if df <= T_EXPANSION_DF {
+        return StudentsT::new(0.0, 1.0, df)
+            .expect("positive degrees of freedom")
+            .inverse_cdf(p);
+    }
+    let z = Normal::standard().inverse_cdf(p);
+    let z2 = z * z;
+    let g1 = z * (z2 + 1.0) / 4.0;
+    let g2 = z * ((5.0 * z2 + 16.0) * z2 + 3.0) / 96.0;
+    let g3 = z * (((3.0 * z2 + 19.0) * z2 + 17.0) * z2 - 15.0) / 384.0;
+    let g4 = z * ((((79.0 * z2 + 776.0) * z2 + 1482.0) * z2 - 1920.0) * z2 - 945.0) / 92160.0;
+    let v = 1.0 / df;
+    z + v * (g1 + v * (g2 + v * (g3 + v * g4)))
+}
+
+/// Degrees of freedom above which [`t_quantile`] uses its expansion rather than statrs.
+pub const T_EXPANSION_DF: f64 = 1000.0;
+
+/// Mean with the Student-t interval x̄ ± t_{n−1, (1+c)/2}·s/√n ([`t_quantile`]).
 /// With fewer than two values the interval is NaN.
 pub fn t_interval(values: &[f64], confidence: f64) -> Estimate {
     let n = values.len();
@@ -64,9 +91,7 @@ pub fn t_interval(values: &[f64], confidence: f64) -> Estimate {
         if se == 0.0 {
             (m, m)
         } else {
-            let t = StudentsT::new(0.0, 1.0, (n - 1) as f64)
-                .expect("valid degrees of freedom")
-                .inverse_cdf(0.5 + confidence / 2.0);
+            let t = t_quantile(0.5 + confidence / 2.0, (n - 1) as f64);
             (m - t * se, m + t * se)
         }
     } else {

@@ -10,6 +10,8 @@ pub mod proportion;
 pub mod resample;
 pub mod survival;
 
-pub use descriptive::{ConfidenceInterval, Estimate, mean, quantile, t_interval, variance};
+pub use descriptive::{
+    ConfidenceInterval, Estimate, mean, quantile, t_interval, t_quantile, variance,
+};
 pub use proportion::{agresti_coull, clopper_pearson, wilson};
 pub use survival::{KaplanMeier, LogRank, TimeToEvent, log_rank};

@@ -8,7 +8,7 @@
 
 use std::collections::BTreeMap;
 
-use statrs::distribution::{ContinuousCDF, StudentsT};
+use crate::stats::t_quantile;
 
 /// Block layout of a curve: its `items` (training episodes, or evaluations) split into blocks
 /// of `block` consecutive items.
@@ -324,9 +324,7 @@ impl BlockHistogram {
             } else {
                 let variance = numerator as f64 / (n as f64 * (n - 1) as f64) / (len * len);
                 let se = (variance / n as f64).sqrt();
-                let t = StudentsT::new(0.0, 1.0, (n - 1) as f64)
-                    .expect("valid degrees of freedom")
-                    .inverse_cdf(0.5 + confidence / 2.0);
+                let t = t_quantile(0.5 + confidence / 2.0, (n - 1) as f64);
                 (mean - t * se, mean + t * se)
             }
         };
