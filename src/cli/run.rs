@@ -15,7 +15,7 @@ use srl::sweep::ledger::{Expectation, LedgerWriter, scan};
 use srl::sweep::lock::{Lock, Mode};
 use srl::sweep::merge::ShardFiles;
 use srl::sweep::shard::{Shard, TASK_INDEX_VARIABLES};
-use srl::sweep::{CacheLine, Experiment, Plan, SweepDir, execute};
+use srl::sweep::{CacheLine, Experiment, Plan, SweepDir, WorkerEvent, execute};
 
 use super::progress::ProgressDisplay;
 use super::signal::Signals;
@@ -443,9 +443,19 @@ impl Stage<'_> {
                     d.update(p);
                 }
             },
-            &|worker, entry| {
+            &|worker, event| {
                 let mut fold = folds[worker].0.lock().expect("worker fold");
-                if fold.add(entry) {
+                let hand_over = match event {
+                    WorkerEvent::Finished(entry) => fold.add(entry),
+                    // A worker that ends first folds its last, partial batch (outside the
+                    // collection's lock) while the others still train; only the last to end
+                    // does so on the stage's tail.
+                    WorkerEvent::Ended => {
+                        fold.fold_batch();
+                        true
+                    }
+                };
+                if hand_over {
                     collection.lock().expect("collection").take_batch(&mut fold);
                 }
             },

@@ -183,8 +183,11 @@ impl BlockHistogram {
         if other.distinct > self.distinct {
             std::mem::swap(self, &mut other);
         }
-        for (v, c) in other.pairs() {
-            self.add_count(v, c);
+        for slot in other.slots.iter().filter(|s| s.count > 0) {
+            self.add_narrow(slot.sum, slot.count);
+        }
+        for (&sum, &count) in &other.overflow {
+            self.add_count(sum, count);
         }
     }
 
@@ -195,11 +198,19 @@ impl BlockHistogram {
 
     /// Counts `count` (≥ 1) more runs whose sum is `sum`.
     fn add_count(&mut self, sum: u64, count: u64) {
-        self.n += count;
-        let (Ok(key), Ok(narrow)) = (u32::try_from(sum), u32::try_from(count)) else {
-            *self.overflow.entry(sum).or_default() += count;
-            return;
-        };
+        match (u32::try_from(sum), u32::try_from(count)) {
+            (Ok(key), Ok(narrow)) => self.add_narrow(key, narrow),
+            _ => {
+                self.n += count;
+                *self.overflow.entry(sum).or_default() += count;
+            }
+        }
+    }
+
+    /// Counts `count` (≥ 1) more runs whose sum is `key`, both of which fit a slot.
+    #[inline]
+    fn add_narrow(&mut self, key: u32, narrow: u32) {
+        self.n += u64::from(narrow);
         if 2 * (self.distinct + 1) > self.slots.len() {
             self.grow();
         }
@@ -218,7 +229,7 @@ impl BlockHistogram {
             if slot.sum == key {
                 match slot.count.checked_add(narrow) {
                     Some(total) => slot.count = total,
-                    None => *self.overflow.entry(sum).or_default() += count,
+                    None => *self.overflow.entry(u64::from(key)).or_default() += u64::from(narrow),
                 }
                 return;
             }

@@ -160,11 +160,27 @@ impl Worker {
     }
 }
 
+/// What a worker hands to the caller of [`execute()`], with its index.
+#[derive(Debug)]
+#[allow(
+    clippy::large_enum_variant,
+    reason = "moved once per run, as the entry alone was; a box would allocate per run"
+)]
+pub enum WorkerEvent {
+    /// A finished run (its line is queued for the ledger).
+    Finished(LedgerEntry),
+    /// The worker has ended: it hands over no more runs, and its queued lines are appended.
+    /// What the caller holds for it can be finished now, while other workers still train,
+    /// rather than at the end of the execution.
+    Ended,
+}
+
 /// Runs `pending` on `pool`, one worker per thread. Each finished run is handed to
-/// `on_finished` with its worker's index, `0..` the pool's threads (to fold into what the
+/// `on_event` with its worker's index, `0..` the pool's threads (to fold into what the
 /// outputs need, each worker apart, so the ledger is never read back), and its line queued;
 /// each worker appends its queued lines to `ledger` every [`FLUSH_EVERY`] and when it ends,
-/// whatever stopped it. A write error stops the execution and is returned.
+/// whatever stopped it, and then says so with [`WorkerEvent::Ended`]. A write error stops the
+/// execution and is returned.
 /// The caller owns the pool, so that what it does with the runs afterwards (merging the
 /// workers' folds) runs on the same threads.
 pub fn execute(
@@ -174,7 +190,7 @@ pub fn execute(
     ledger: &mut LedgerWriter,
     flags: &StopFlags,
     on_progress: &(dyn Fn(Progress) + Sync),
-    on_finished: &(dyn Fn(usize, LedgerEntry) + Sync),
+    on_event: &(dyn Fn(usize, WorkerEvent) + Sync),
 ) -> Result<Executed> {
     let hash = canonical::hash(experiment.spec());
     let counters = CacheLine(Counters::default());
@@ -210,7 +226,7 @@ pub fn execute(
             // Serialised apart: the ledger's lock is held only for the write.
             let entry = LedgerEntry::new(&hash, run);
             let flush = worker.queue(&entry.to_line(), steps);
-            on_finished(context.index(), entry);
+            on_event(context.index(), WorkerEvent::Finished(entry));
             if flush {
                 worker.flush(&append);
                 worker.publish(&counters, on_progress);
@@ -226,6 +242,7 @@ pub fn execute(
         worker.flush(&append);
         worker.taken.set(worker.written.get());
         worker.publish(&counters, on_progress);
+        on_event(context.index(), WorkerEvent::Ended);
     });
     if let Some(e) = write_error.into_inner().expect("error lock") {
         return Err(Error::io(format!("appending to {}", path.display()), e));

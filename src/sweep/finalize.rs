@@ -159,8 +159,11 @@ impl WorkerFold {
         full
     }
 
-    /// Folds the curves of the batch's entries not yet folded into the sums.
-    fn fold_batch(&mut self) {
+    /// Folds the curves of the entries it holds into its sums (those not yet folded: a second
+    /// call does nothing). [`Collection::take_batch`] and [`Collection::merge`] call it; a
+    /// worker that has ended calls it first, so that it does not run under the collection's
+    /// lock.
+    pub fn fold_batch(&mut self) {
         fold_curves_of(
             &mut self.histograms,
             self.metrics,
@@ -222,11 +225,12 @@ impl Collection {
         }
     }
 
-    /// Merges the workers' folds, their sums and the entries they still hold, into the
-    /// collection. The sums are merged pairwise in parallel on the current rayon pool (a tree:
-    /// ⌈log₂ jobs⌉ rounds of one merge each, where one after another would take jobs − 1),
-    /// then into the collection's. Run as the stage's last step, on its workers, this is the
-    /// only part of the collecting that is not spread over the runs.
+    /// Merges the workers' folds, their sums and the entries they still hold (none where each
+    /// worker handed over its last batch as it ended), into the collection. The sums are
+    /// merged pairwise in parallel on the current rayon pool (a tree: ⌈log₂ jobs⌉ rounds of
+    /// one merge each, where one after another would take jobs − 1), then into the
+    /// collection's. Run as the stage's last step, on its workers, this is the only part of
+    /// the collecting that is not spread over the runs.
     pub fn merge(&mut self, mut folds: Vec<WorkerFold>) {
         folds.par_iter_mut().for_each(WorkerFold::fold_batch);
         let mut sums = Vec::with_capacity(folds.len());

@@ -24,6 +24,6 @@ pub mod shard;
 
 pub use cell::{Cell, expand};
 pub use dir::SweepDir;
-pub use execute::{CacheLine, Executed, Progress, StopFlags, execute};
+pub use execute::{CacheLine, Executed, Progress, StopFlags, WorkerEvent, execute};
 pub use experiment::{Episode, Experiment, FinishedRun, Plan, Replay, World};
 pub use record::{CartPoleRecord, CurveMetric, RunRecord};
