@@ -46,7 +46,7 @@ fn two_folds(experiment: &Experiment, parts: &[Vec<LedgerEntry>]) -> (Collection
             let mut fold = WorkerFold::new(experiment);
             for entry in part.iter().cloned() {
                 if fold.add(entry) {
-                    collection.take_batch(&mut fold);
+                    collection.take(fold.take_batch());
                 }
             }
             fold
@@ -82,7 +82,7 @@ fn curve_sums(c: &mut Criterion) {
             |(mut collection, mut fold, entries)| {
                 for entry in entries {
                     if fold.add(entry) {
-                        collection.take_batch(&mut fold);
+                        collection.take(fold.take_batch());
                     }
                 }
                 collection.merge(vec![fold]);
@@ -101,9 +101,7 @@ fn curve_sums(c: &mut Criterion) {
         b.iter_batched(
             || two_folds(&experiment, &halves[..1]),
             |(mut collection, mut folds)| {
-                let fold = &mut folds[0];
-                fold.fold_batch();
-                collection.take_batch(fold);
+                collection.take(folds[0].take_batch());
                 black_box((collection, folds))
             },
             BatchSize::LargeInput,
@@ -118,8 +116,7 @@ fn curve_sums(c: &mut Criterion) {
             || {
                 let (mut collection, mut folds) = two_folds(&experiment, &halves);
                 for fold in &mut folds {
-                    fold.fold_batch();
-                    collection.take_batch(fold);
+                    collection.take(fold.take_batch());
                 }
                 (collection, folds)
             },

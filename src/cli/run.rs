@@ -447,16 +447,13 @@ impl Stage<'_> {
                 let mut fold = folds[worker].0.lock().expect("worker fold");
                 let hand_over = match event {
                     WorkerEvent::Finished(entry) => fold.add(entry),
-                    // A worker that ends first folds its last, partial batch (outside the
-                    // collection's lock) while the others still train; only the last to end
-                    // does so on the stage's tail.
-                    WorkerEvent::Ended => {
-                        fold.fold_batch();
-                        true
-                    }
+                    // A worker that ends first folds its last, partial batch while the others
+                    // still train; only the last to end does so on the stage's tail.
+                    WorkerEvent::Ended => true,
                 };
                 if hand_over {
-                    collection.lock().expect("collection").take_batch(&mut fold);
+                    let entries = fold.take_batch();
+                    collection.lock().expect("collection").take(entries);
                 }
             },
         );

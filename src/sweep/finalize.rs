@@ -50,26 +50,30 @@ pub struct Collection {
     runs: u64,
 }
 
-/// Adds one run's block sums to the histograms of its cell.
-fn fold_curves(
+/// Adds the block sums of `runs`, all of cell `cell_id`, to that cell's histograms, a
+/// histogram at a time: each histogram gets the sums of every run in a row.
+fn fold_cell<'a>(
     histograms: &mut [Vec<BlockHistogram>],
     metrics: usize,
     cell_id: usize,
-    curves: &[Vec<u64>],
+    runs: impl Iterator<Item = &'a LedgerEntry> + Clone,
 ) {
-    for (m, curve) in curves.iter().enumerate() {
+    for m in 0..metrics {
         let blocks = &mut histograms[cell_id * metrics + m];
-        for (block, &sum) in blocks.iter_mut().zip(curve) {
-            block.add(sum);
+        for (b, histogram) in blocks.iter_mut().enumerate() {
+            for run in runs.clone() {
+                if let Some(&sum) = run.curves.get(m).and_then(|c| c.get(b)) {
+                    histogram.add(sum);
+                }
+            }
         }
     }
 }
 
-/// Adds the block sums of `entries` to the histograms of their cells, a histogram at a time:
-/// the entries are taken cell by cell, and each of a cell's histograms gets the sums of all of
-/// them in a row. Runs come in schedule order, replicate-major, so consecutive runs touch
+/// Adds the block sums of `entries` to the histograms of their cells, cell by cell
+/// ([`fold_cell`]). Runs come in schedule order, replicate-major, so consecutive runs touch
 /// every cell's histograms, more than a core's cache holds (1.4 MB for `sweeps/epsilon.toml`);
-/// in a row, each part of a histogram is fetched once per batch rather than once per run.
+/// cell by cell, each part of a histogram is fetched once per batch rather than once per run.
 /// Folded one run at a time, the sums took 6% of that sweep's CPU on a 2-core EPYC; a batch
 /// at a time, 3%. `order` is scratch space.
 fn fold_curves_of(
@@ -83,17 +87,8 @@ fn fold_curves_of(
     order.extend(0..entries.len() as u32);
     order.sort_by_key(|&i| cell(i));
     for group in order.chunk_by(|&a, &b| cell(a) == cell(b)) {
-        let cell_id = cell(group[0]);
-        for m in 0..metrics {
-            let blocks = &mut histograms[cell_id * metrics + m];
-            for (b, histogram) in blocks.iter_mut().enumerate() {
-                for &i in group {
-                    if let Some(&sum) = entries[i as usize].curves.get(m).and_then(|c| c.get(b)) {
-                        histogram.add(sum);
-                    }
-                }
-            }
-        }
+        let runs = group.iter().map(|&i| &entries[i as usize]);
+        fold_cell(histograms, metrics, cell(group[0]), runs);
     }
 }
 
@@ -126,9 +121,8 @@ fn empty_histograms(experiment: &Experiment) -> Vec<Vec<BlockHistogram>> {
 pub struct WorkerFold {
     histograms: Vec<Vec<BlockHistogram>>,
     metrics: usize,
+    /// Entries whose curves are not yet in `histograms`.
     batch: Vec<LedgerEntry>,
-    /// Entries of `batch` whose curves are in `histograms`.
-    folded: usize,
     /// Scratch: the batch's entries in the order they are folded.
     order: Vec<u32>,
 }
@@ -143,34 +137,28 @@ impl WorkerFold {
             histograms: empty_histograms(experiment),
             metrics: experiment.curve_metrics().len(),
             batch: Vec::with_capacity(Self::BATCH),
-            folded: 0,
             order: Vec::with_capacity(Self::BATCH),
         }
     }
 
-    /// Folds in one written entry; returns whether the batch is full (its curves are then
-    /// folded in: hand its entries to the collection with [`Collection::take_batch`]).
+    /// Holds one written entry; returns whether the batch is full (hand it over:
+    /// [`WorkerFold::take_batch`]).
     pub fn add(&mut self, entry: LedgerEntry) -> bool {
         self.batch.push(entry);
-        let full = self.batch.len() >= Self::BATCH;
-        if full {
-            self.fold_batch();
-        }
-        full
+        self.batch.len() >= Self::BATCH
     }
 
-    /// Folds the curves of the entries it holds into its sums (those not yet folded: a second
-    /// call does nothing). [`Collection::take_batch`] and [`Collection::merge`] call it; a
-    /// worker that has ended calls it first, so that it does not run under the collection's
-    /// lock.
-    pub fn fold_batch(&mut self) {
+    /// Folds the curves of the entries it holds into its sums, cell by cell, and hands the
+    /// entries over (to [`Collection::take`]). A worker calls it before it locks the
+    /// collection, so the folding never waits on the other workers.
+    pub fn take_batch(&mut self) -> std::vec::Drain<'_, LedgerEntry> {
         fold_curves_of(
             &mut self.histograms,
             self.metrics,
-            &self.batch[self.folded..],
+            &self.batch,
             &mut self.order,
         );
-        self.folded = self.batch.len();
+        self.batch.drain(..)
     }
 }
 
@@ -192,11 +180,12 @@ impl Collection {
 
     /// Folds in one checked ledger entry.
     pub fn add(&mut self, entry: LedgerEntry) {
-        fold_curves(
+        let cell_id = entry.record.cell_id;
+        fold_cell(
             &mut self.histograms,
             self.metrics,
-            entry.record.cell_id,
-            &entry.curves,
+            cell_id,
+            std::iter::once(&entry),
         );
         self.add_folded(entry);
     }
@@ -216,11 +205,9 @@ impl Collection {
         self.records[id] = Some(r);
     }
 
-    /// Takes the entries `fold` holds (their curves are in its sums).
-    pub fn take_batch(&mut self, fold: &mut WorkerFold) {
-        fold.fold_batch();
-        fold.folded = 0;
-        for entry in fold.batch.drain(..) {
+    /// Takes entries whose curves a [`WorkerFold`] has folded ([`WorkerFold::take_batch`]).
+    pub fn take(&mut self, entries: impl IntoIterator<Item = LedgerEntry>) {
+        for entry in entries {
             self.add_folded(entry);
         }
     }
@@ -231,11 +218,10 @@ impl Collection {
     /// one merge each, where one after another would take jobs − 1), then into the
     /// collection's. Run as the stage's last step, on its workers, this is the only part of
     /// the collecting that is not spread over the runs.
-    pub fn merge(&mut self, mut folds: Vec<WorkerFold>) {
-        folds.par_iter_mut().for_each(WorkerFold::fold_batch);
+    pub fn merge(&mut self, folds: Vec<WorkerFold>) {
         let mut sums = Vec::with_capacity(folds.len());
         for mut fold in folds {
-            self.take_batch(&mut fold);
+            self.take(fold.take_batch());
             sums.push(fold.histograms);
         }
         let merged = sums.into_par_iter().reduce_with(|mut a, b| {
@@ -568,7 +554,7 @@ mod tests {
             one_by_one.add(entry(&e, k));
             let fold = &mut folds[usize::from(k.is_multiple_of(3))];
             if fold.add(entry(&e, k)) {
-                batched.take_batch(fold);
+                batched.take(fold.take_batch());
             }
         }
         assert!(
