@@ -1,13 +1,22 @@
-//! The machine's own 1 → N thread scaling, for comparison with `srl-sweep --jobs N`: a loop
-//! that shares nothing between its threads (a xorshift generator updating a table of its own
-//! per thread), its iterations split evenly. Whatever this loses at N threads is the machine's
-//! (frequency, shared caches, a hypervisor's other guests), not srl's.
+//! The machine's own 1 → N thread scaling, for comparison with `srl-sweep --jobs N`: loops
+//! that share nothing between their threads, their iterations split evenly. Whatever these
+//! lose at N threads is the machine's (frequency, shared caches, a hypervisor's other guests),
+//! not srl's. Two kinds, because a machine can scale them differently:
+//!
+//! - `latency`: one dependent chain (a xorshift generator updating a table of its own per
+//!   thread), a few instructions per cycle at most. It barely notices a busy neighbour on the
+//!   same physical core (a host's SMT sibling running another guest).
+//! - `throughput`: eight independent multiply chains that keep the core's multiplier busy
+//!   every cycle. A neighbour sharing the core takes its cycles from this kind first.
+//!
+//! srl's training loop lies in between: table lookups, a random generator, a few float
+//! multiplies per step.
 //!
 //! ```text
-//! cargo run --release --example parallel_reference -- THREADS [ITERATIONS] [WORKING_SET_BYTES]
+//! cargo run --release --example parallel_reference -- THREADS [ITERATIONS] [WORKING_SET_BYTES] [latency|throughput]
 //! ```
 //!
-//! Prints the wall seconds. `scripts/scaling.sh` runs it beside a sweep.
+//! Prints the wall seconds. `scripts/scaling.sh` runs both kinds beside a sweep.
 
 use std::time::Instant;
 
@@ -28,6 +37,20 @@ fn spin(seed: u64, iterations: u64, words: usize) -> u64 {
     sum
 }
 
+/// `iterations` rounds of eight independent 64-bit multiply-adds (linear congruential
+/// generators): limited by the multiplier's throughput, not by any one chain's latency.
+fn multiply(seed: u64, iterations: u64) -> u64 {
+    let mut chains: [u64; 8] = std::array::from_fn(|k| seed.wrapping_add(k as u64));
+    for _ in 0..iterations {
+        for c in &mut chains {
+            *c = c
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+        }
+    }
+    chains.iter().fold(0, |a, c| a ^ c)
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let arg = |i: usize, default: u64| -> u64 {
@@ -44,11 +67,29 @@ fn main() {
     let threads = arg(0, 1).max(1);
     let iterations = arg(1, 200_000_000);
     let words = (arg(2, 65_536) / 4) as usize;
+    let throughput = match args.get(3).map(String::as_str) {
+        None | Some("latency") => false,
+        Some("throughput") => true,
+        Some(other) => {
+            eprintln!(
+                "parallel_reference: argument 4 ({other:?}) is neither \"latency\" nor \"throughput\""
+            );
+            std::process::exit(2)
+        }
+    };
     let per_thread = iterations / threads;
     let start = Instant::now();
     let sum = std::thread::scope(|scope| {
         let workers: Vec<_> = (0..threads)
-            .map(|t| scope.spawn(move || spin(t, per_thread, words)))
+            .map(|t| {
+                scope.spawn(move || {
+                    if throughput {
+                        multiply(t, per_thread)
+                    } else {
+                        spin(t, per_thread, words)
+                    }
+                })
+            })
             .collect();
         workers
             .into_iter()
