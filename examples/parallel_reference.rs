@@ -1,16 +1,18 @@
 //! The machine's own 1 → N thread scaling, for comparison with `srl-sweep --jobs N`: loops
 //! that share nothing between their threads, their iterations split evenly. Whatever these
 //! lose at N threads is the machine's (frequency, shared caches, a hypervisor's other guests),
-//! not srl's. Two kinds, because a machine can scale them differently:
+//! not srl's. Two kinds:
 //!
 //! - `latency`: one dependent chain (a xorshift generator updating a table of its own per
-//!   thread), a few instructions per cycle at most. It barely notices a busy neighbour on the
-//!   same physical core (a host's SMT sibling running another guest).
-//! - `throughput`: eight independent multiply chains that keep the core's multiplier busy
-//!   every cycle. A neighbour sharing the core takes its cycles from this kind first.
+//!   thread, `WORKING_SET_BYTES` of it), bound by the latency of its loads.
+//! - `throughput`: eight independent multiply chains, bound by the multiplier's throughput
+//!   rather than by a chain's latency (it touches no table and ignores `WORKING_SET_BYTES`).
 //!
-//! srl's training loop lies in between: table lookups, a random generator, a few float
-//! multiplies per step.
+//! Neither is srl's code: a grid-world training keeps more of a core busy (about three
+//! instructions a cycle, nearly all its data in the first-level cache), and on a virtual
+//! machine whose cores a host shares it slowed where both loops kept their speed
+//! (benches/README.md, seventh part). `scripts/scaling.sh` therefore also runs srl itself as N
+//! processes that share nothing.
 //!
 //! ```text
 //! cargo run --release --example parallel_reference -- THREADS [ITERATIONS] [WORKING_SET_BYTES] [latency|throughput]
