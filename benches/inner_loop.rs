@@ -10,18 +10,19 @@ use std::time::{Duration, Instant};
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use srl::agent::AgentParams;
 use srl::agent::QTable;
+use srl::agent::rule::QLearning;
 use srl::control::lq::{LqController, LqWeights, design};
 use srl::env::boxes::Boxes;
 use srl::env::cartpole::{CartPoleParams, CartPoleState};
 use srl::env::gridworld::{GridMap, GridWorld};
-use srl::env::lanes::Isa;
+use srl::lanes::Isa;
 use srl::seed::{RunSeeds, stable_key};
 use srl::supervisor::WaypointSet;
 use srl::train::grid::lanes::{GridLaneControl, GridLaneRun, run_grid_lanes_on};
 use srl::train::lanes::{LaneControl, LaneRun, run_lanes_on};
 use srl::train::{
-    Bootstrap, CartPoleEpisode, CartPoleOutcome, CartPoleTask, CartPoleTraining, GridEpisode,
-    GridOutcome, GridTraining, Streams,
+    CartPoleEpisode, CartPoleOutcome, CartPoleTask, CartPoleTraining, GridEpisode, GridOutcome,
+    GridTraining, Streams,
 };
 
 /// Runs `episode` on fresh learners (a new one every `episodes_per_learner`) until `iters`
@@ -69,7 +70,7 @@ fn gridworld(c: &mut Criterion) {
             episodes: 150,
             max_steps: 10_000,
             eval_max_steps: 200,
-            bootstrap: Bootstrap::AdviceConsistent,
+            rule: QLearning::default(),
             advice_episodes: None,
             streams: Streams::PerRun,
             evaluation_shortcuts: true,
@@ -115,7 +116,7 @@ fn gridworld_lanes(c: &mut Criterion) {
                 episodes: 150,
                 max_steps: 10_000,
                 eval_max_steps,
-                bootstrap: Bootstrap::AdviceConsistent,
+                rule: QLearning::default(),
                 advice_episodes: None,
                 streams: Streams::PerRun,
                 evaluation_shortcuts: true,
@@ -158,7 +159,7 @@ fn gridworld_training(c: &mut Criterion) {
                 episodes: 150,
                 max_steps: 10_000,
                 eval_max_steps: 200,
-                bootstrap: Bootstrap::AdviceConsistent,
+                rule: QLearning::default(),
                 advice_episodes: None,
                 streams: Streams::PerRun,
                 evaluation_shortcuts: shortcuts,
@@ -192,6 +193,7 @@ fn swingup(
         boxes,
         task: CartPoleTask::SwingUp,
         agent: AgentParams::CARTPOLE,
+        rule: QLearning::default(),
         supervisor,
         supervisor_fraction: 1.0,
         lq,

@@ -26,8 +26,8 @@
 //! ```
 //! use srl::env::gridworld::{GridMap, GridWorld};
 //! use srl::supervisor::WaypointSet;
-//! use srl::train::{Bootstrap, GridTraining};
-//! use srl::agent::AgentParams;
+//! use srl::train::GridTraining;
+//! use srl::agent::{AgentParams, rule::QLearning};
 //! use srl::seed::{RunSeeds, stable_key};
 //!
 //! # fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -44,7 +44,7 @@
 //!     episodes: 150,
 //!     max_steps: 10_000,
 //!     eval_max_steps: 200,
-//!     bootstrap: Bootstrap::AdviceConsistent,
+//!     rule: QLearning::default(),
 //!     advice_episodes: None,
 //!     streams: Default::default(),
 //!     evaluation_shortcuts: true,
@@ -62,6 +62,7 @@ pub mod env;
 pub mod error;
 pub mod files;
 pub mod format;
+pub mod lanes;
 pub mod named;
 pub mod report;
 pub mod seed;

@@ -5,8 +5,9 @@
 use std::sync::atomic::AtomicBool;
 
 use srl::agent::AgentParams;
+use srl::agent::rule::QLearning;
 use srl::env::gridworld::{GridMap, GridWorld};
-use srl::env::lanes::Isa;
+use srl::lanes::Isa;
 use srl::seed::{RunSeeds, stable_key};
 use srl::supervisor::WaypointSet;
 use srl::train::grid::lanes::{GridLaneControl, GridLaneRun, run_grid_lanes, run_grid_lanes_on};
@@ -113,7 +114,7 @@ fn training<'a>(world: &'a GridWorld, advice: &'a [u8], f: f64) -> GridTraining<
         episodes: 60,
         max_steps: 10_000,
         eval_max_steps: 200,
-        bootstrap: Bootstrap::AdviceConsistent,
+        rule: QLearning::default(),
         advice_episodes: None,
         streams: Streams::PerRun,
         evaluation_shortcuts: true,
@@ -146,11 +147,15 @@ fn partial_advice_withdrawal_and_the_plain_max_rule_are_the_scalar_runs() {
         ..training(&world, &advice, 0.2)
     };
     let plain = GridTraining {
-        bootstrap: Bootstrap::PlainMax,
+        rule: QLearning {
+            bootstrap: Bootstrap::PlainMax,
+        },
         ..training(&world, &advice, 1.0)
     };
     let zero_f = training(&world, &advice, 0.0);
-    assert_lanes_match(&[&half, &rare, &plain, &zero_f], 20, "partial");
+    assert_lanes_match(&[&half, &rare, &zero_f], 20, "partial");
+    // One set of lanes follows one rule.
+    assert_lanes_match(&[&plain], 10, "plain max");
 }
 
 #[test]
@@ -266,12 +271,10 @@ fn grid_lanes_stop_taking_runs_and_can_be_abandoned() {
             abandoned.episodes_seen, 100,
             "{isa:?}: dropped at the next episode"
         );
-        // One run after the other, the first finished its 60 episodes; side by side, none had.
-        let finished: Vec<usize> = (0..20)
-            .filter(|&r| abandoned.outcomes[r].is_some())
-            .collect();
-        let expected: &[usize] = if isa == Isa::Baseline { &[0] } else { &[] };
-        assert_eq!(finished, expected, "{isa:?}");
-        assert!(finished.iter().all(|&r| abandoned.episodes[r].len() == 60));
+        // Side by side, no run had finished its 60 episodes.
+        assert!(
+            abandoned.outcomes.iter().all(Option::is_none),
+            "{isa:?}: no run had finished"
+        );
     }
 }

@@ -2,6 +2,7 @@
 //! this project).
 
 use srl::agent::AgentParams;
+use srl::agent::rule::QLearning;
 use srl::env::gridworld::{GridMap, GridWorld};
 use srl::seed::{RunSeeds, stable_key};
 use srl::supervisor::WaypointSet;
@@ -16,7 +17,7 @@ fn training<'a>(world: &'a GridWorld, advice: &'a [u8], f: f64) -> GridTraining<
         episodes: 150,
         max_steps: 10_000,
         eval_max_steps: 200,
-        bootstrap: Bootstrap::AdviceConsistent,
+        rule: QLearning::default(),
         advice_episodes: None,
         streams: Streams::PerRun,
         evaluation_shortcuts: true,
@@ -90,7 +91,7 @@ fn waypoint_trap_plain_max_stalls_and_advice_consistent_converges() {
     let mut t = training(&world, &advice, 1.0);
     t.episodes = 200;
     t.max_steps = 2_000;
-    t.bootstrap = Bootstrap::PlainMax;
+    t.rule.bootstrap = Bootstrap::PlainMax;
     let mut capped = 0u32;
     let mut episodes = 0u32;
     for r in 0..20 {
@@ -104,7 +105,7 @@ fn waypoint_trap_plain_max_stalls_and_advice_consistent_converges() {
         capped as f64 >= 0.9 * episodes as f64 * 197.0 / 200.0,
         "{capped} of {episodes} episodes hit the cap"
     );
-    t.bootstrap = Bootstrap::AdviceConsistent;
+    t.rule.bootstrap = Bootstrap::AdviceConsistent;
     let converged = (0..20)
         .filter(|&r| {
             t.run(&RunSeeds::derive(7, r, stable_key("trap")), |_| {})
@@ -153,7 +154,9 @@ fn evaluation_shortcuts_change_nothing_but_the_time() {
             ..training(&world, &advice, 1.0)
         },
         GridTraining {
-            bootstrap: Bootstrap::PlainMax,
+            rule: QLearning {
+                bootstrap: Bootstrap::PlainMax,
+            },
             ..training(&world, &advice, 0.75)
         },
         GridTraining {

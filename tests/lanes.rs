@@ -5,17 +5,44 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
-use srl::agent::{AgentParams, QTable};
+use srl::agent::{AgentParams, QTable, rule::QLearning};
 use srl::control::lq::{LqController, LqWeights, design};
 use srl::env::boxes::{BalanceEdges, Boxes, BoxesPreset, SwingUpEdges};
 use srl::env::cartpole::{CartPoleParams, CartPoleState, Friction, Integrator};
-use srl::env::lanes::{self, Isa, LANES, LaneStates};
+use srl::lanes::{Floats, Isa, Kernel, Lanes, Wide, dispatch};
 use srl::seed::{RunSeeds, stable_key};
-use srl::train::lanes::{LaneControl, LaneRun, run_lanes, run_lanes_on};
+use srl::train::lanes::{LANES, LaneControl, LaneRun, run_lanes, run_lanes_on};
 use srl::train::{CartPoleEpisode, CartPoleOutcome, CartPoleTask, CartPoleTraining};
 
 fn bits(s: &CartPoleState) -> [u64; 4] {
     s.to_array().map(f64::to_bits)
+}
+
+type States = [Floats<LANES>; 4];
+
+/// One step of every lane and the boxes they land in, compiled for the instruction set it is
+/// dispatched on (what the lane trainings do each tick).
+struct StepAndIndex<'p> {
+    params: &'p CartPoleParams,
+    boxes: &'p Boxes,
+    states: States,
+    force: [f64; LANES],
+}
+
+impl Kernel for StepAndIndex<'_> {
+    type Output = (States, [usize; LANES]);
+    #[inline(always)]
+    fn run<L: Lanes>(self) -> Self::Output {
+        let next = self
+            .params
+            .advance::<Wide<LANES>>(self.states, Floats(self.force));
+        let boxes = self.boxes.index_of::<Wide<LANES>>(next);
+        (next, boxes.0.map(|b| b as usize))
+    }
+}
+
+fn lane(s: &States, i: usize) -> CartPoleState {
+    CartPoleState::from_array(s.map(|c| c.0[i]))
 }
 
 /// States of every kind: near upright and hanging, far-unwrapped angles, exact multiples of
@@ -62,19 +89,28 @@ fn lane_physics_and_boxes_match_the_scalar_bits() {
             };
             for round in 0..20_000 {
                 let mut scalar = [CartPoleState::default(); LANES];
-                let mut lane = LaneStates::default();
+                let mut lanes: States = [Floats([0.0; LANES]); 4];
                 let mut force = [0.0; LANES];
                 for i in 0..LANES {
                     scalar[i] = states(&mut rng, round + i);
-                    lane.set(i, &scalar[i]);
+                    for (c, v) in lanes.iter_mut().zip(scalar[i].to_array()) {
+                        c.0[i] = v;
+                    }
                     force[i] = [-10.0, 0.0, 10.0][rng.random_range(0..3usize)];
                 }
                 // Several steps in a row, so each lane's own trajectory is followed too, on
                 // every instruction set in turn.
                 for step in 0..3 * isas.len() {
                     let isa = isas[step % isas.len()];
-                    let ip = lanes::step_and_index_on(isa, &params, &paper, &mut lane, &force);
-                    let if_ = lanes::index(&fine, &lane);
+                    let kernel = StepAndIndex {
+                        params: &params,
+                        boxes: &paper,
+                        states: lanes,
+                        force,
+                    };
+                    let ip;
+                    (lanes, ip) = dispatch(isa, kernel);
+                    let if_ = fine.index_of::<Wide<LANES>>(lanes).0.map(|b| b as usize);
                     for i in 0..LANES {
                         let before = scalar[i];
                         scalar[i] = params.step(&before, force[i]);
@@ -84,7 +120,7 @@ fn lane_physics_and_boxes_match_the_scalar_bits() {
                         let normal = 1.1 * 9.8 - 0.05 * (thdd * sin + thd2 * cos);
                         negative_normals += usize::from(normal < 0.0);
                         assert_eq!(
-                            bits(&lane.get(i)),
+                            bits(&lane(&lanes, i)),
                             bits(&scalar[i]),
                             "{before:?} {}",
                             force[i]
@@ -203,6 +239,7 @@ fn swingup<'a>(boxes: &'a Boxes, params: CartPoleParams) -> CartPoleTraining<'a>
         boxes,
         task: CartPoleTask::SwingUp,
         agent: AgentParams::CARTPOLE,
+        rule: QLearning::default(),
         supervisor: Some(lq),
         supervisor_fraction: 1.0,
         lq,
@@ -266,6 +303,7 @@ fn balance_runs_in_lanes_are_the_scalar_runs() {
         boxes: &boxes,
         task: CartPoleTask::Balance,
         agent: AgentParams::CARTPOLE,
+        rule: QLearning::default(),
         supervisor: Some(lq),
         supervisor_fraction: 0.7,
         lq,
@@ -329,8 +367,10 @@ fn the_instruction_sets_offered_are_those_the_processor_reports() {
     #[cfg(target_arch = "x86_64")]
     assert_eq!(
         isas.contains(&Isa::Avx2),
-        std::arch::is_x86_feature_detected!("avx2"),
-        "AVX2 is offered exactly when the processor has it"
+        std::arch::is_x86_feature_detected!("avx2")
+            && !std::env::var(srl::lanes::ISA_VARIABLE)
+                .is_ok_and(|v| v.eq_ignore_ascii_case("baseline")),
+        "AVX2 is offered exactly when the processor has it (and SRL_ISA does not rule it out)"
     );
     assert_eq!(Isa::best(), *isas.last().unwrap());
     eprintln!("lanes run on {isas:?}");

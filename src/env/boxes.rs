@@ -4,7 +4,8 @@
 //! Edges are left-closed: the bin index of a value is the number of edges ≤ value, so values past
 //! the outer edges fall in the outer bins. The defaults give 270 + 12 705 = 12 975 states.
 
-use super::cartpole::{CartPoleState, wrap_angle};
+use super::cartpole::{CartPoleState, wrap, wrap_angle};
+use crate::lanes::{Lanes, Mask, Real, Scalar, Word};
 
 /// Half width of the balancing region and of the LQ supervisor's region: 15°.
 pub const UPRIGHT_LIMIT_DEG: f64 = 15.0;
@@ -97,23 +98,6 @@ pub struct Boxes {
     n_states: usize,
 }
 
-/// A borrowed view of a [`Boxes`]: its edges in SI units and radians, and its counts.
-#[derive(Debug, Clone, Copy)]
-pub struct Layout<'a> {
-    /// Balancing edges: x, ẋ, θ, θ̇.
-    pub balance: [&'a [f64]; 4],
-    /// Swing-up edges: x, ẋ, θ̇.
-    pub swingup: [&'a [f64]; 3],
-    /// Number of swing-up angle bins.
-    pub theta_bins: usize,
-    /// Width of one swing-up angle bin (degrees).
-    pub theta_width: f64,
-    /// Half width of the upright region (rad).
-    pub upright_limit: f64,
-    /// Number of balancing states.
-    pub n_balance: usize,
-}
-
 /// Why a set of edges was refused.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error("{field}: {message}")]
@@ -140,11 +124,18 @@ fn check_edges(field: &str, edges: &[f64]) -> Result<(), EdgeError> {
     Ok(())
 }
 
-/// Number of edges ≤ value: the left-closed bin index.
-#[inline]
-fn bin(edges: &[f64], value: f64) -> usize {
-    edges.iter().map(|&e| usize::from(e <= value)).sum()
+/// Number of edges ≤ value in every lane: the left-closed bin index (each mask subtracted as
+/// the all-bits word it is, −1 where it holds).
+#[inline(always)]
+fn bins<L: Lanes>(edges: &[f64], v: L::F) -> L::U {
+    edges.iter().fold(L::U::splat(0), |count, &e| {
+        count.sub(L::mask_word(L::F::splat(e).less_eq(v)))
+    })
 }
+
+/// Degrees per radian, as `f64::to_degrees` multiplies by it (the division is correctly
+/// rounded, so this is the same constant).
+const DEGREES_PER_RADIAN: f64 = 180.0 / std::f64::consts::PI;
 
 impl Boxes {
     /// Builds the discretiser, checking that every edge list is strictly increasing.
@@ -195,21 +186,6 @@ impl Boxes {
             .expect("the default edges are valid")
     }
 
-    /// The edges and counts [`Self::index`] works from, for the lane version
-    /// ([`super::lanes::index`]).
-    pub fn layout(&self) -> Layout<'_> {
-        let [x, xd, th, thd] = &self.balance;
-        let [sx, sxd, sthd] = &self.swingup;
-        Layout {
-            balance: [x, xd, th, thd],
-            swingup: [sx, sxd, sthd],
-            theta_bins: self.swingup_theta_bins,
-            theta_width: self.theta_width(),
-            upright_limit: self.upright_limit,
-            n_balance: self.n_balance,
-        }
-    }
-
     /// Width in degrees of one swing-up angle bin.
     #[inline(always)]
     fn theta_width(&self) -> f64 {
@@ -236,33 +212,49 @@ impl Boxes {
     /// The discrete state of `state`.
     #[inline(always)]
     pub fn index(&self, state: &CartPoleState) -> usize {
-        let theta = wrap_angle(state.theta);
-        if theta.abs() <= self.upright_limit {
-            let [x, xd, th, thd] = &self.balance;
-            let ix = bin(x, state.x);
-            let ixd = bin(xd, state.x_dot);
-            let ith = bin(th, theta);
-            let ithd = bin(thd, state.theta_dot);
-            ((ix * (xd.len() + 1) + ixd) * (th.len() + 1) + ith) * (thd.len() + 1) + ithd
+        self.index_of::<Scalar>(state.to_array()) as usize
+    }
+
+    /// The discrete state of every lane's `[x, ẋ, θ, θ̇]`, in integer arithmetic; each part
+    /// is computed only when some lane needs it (it is selected lane by lane).
+    #[inline(always)]
+    pub fn index_of<L: Lanes>(&self, [x, x_dot, t, theta_dot]: [L::F; 4]) -> L::U {
+        let theta = wrap(t);
+        let upright = theta.abs().less_eq(L::F::splat(self.upright_limit));
+        // index · (edges + 1) + bin: the next component's place in the mixed-radix index.
+        let place = |index: L::U, e: &[f64], bin: L::U| {
+            index.mul_lo32(L::U::splat((e.len() + 1) as u64)).add(bin)
+        };
+        let zero = L::U::splat(0);
+        let balance = if upright.any() {
+            let [bx, bxd, bth, bthd] = &self.balance;
+            let i = place(bins::<L>(bx, x), bxd, bins::<L>(bxd, x_dot));
+            let i = place(i, bth, bins::<L>(bth, theta));
+            place(i, bthd, bins::<L>(bthd, theta_dot))
         } else {
-            let [x, xd, thd] = &self.swingup;
+            zero
+        };
+        let swingup = if upright.all() {
+            zero
+        } else {
+            let [sx, sxd, sthd] = &self.swingup;
             // ψ = θ mod 360° lies in (15°, 345°); the bins split that 330° span evenly.
-            let mut psi = theta.to_degrees();
-            if psi < 0.0 {
-                psi += 360.0;
-            }
-            let width = self.theta_width();
-            // `as usize` truncates toward zero and takes negatives to 0: the same bin as
-            // floor(·).max(0), without the out-of-line floor.
-            let ith =
-                (((psi - UPRIGHT_LIMIT_DEG) / width) as usize).min(self.swingup_theta_bins - 1);
-            let ix = bin(x, state.x);
-            let ixd = bin(xd, state.x_dot);
-            let ithd = bin(thd, state.theta_dot);
-            self.n_balance
-                + ((ix * (xd.len() + 1) + ixd) * self.swingup_theta_bins + ith) * (thd.len() + 1)
-                + ithd
-        }
+            let psi = theta * L::F::splat(DEGREES_PER_RADIAN);
+            let psi = L::F::select(psi.less(L::F::splat(0.0)), psi + L::F::splat(360.0), psi);
+            // Truncated toward zero, negatives (and NaN) taken to 0, at most the last bin.
+            let bin = L::integer(
+                ((psi - L::F::splat(UPRIGHT_LIMIT_DEG)) / L::F::splat(self.theta_width())).trunc(),
+            );
+            let last = L::U::splat(self.swingup_theta_bins as u64 - 1);
+            let bin = L::U::select(zero.greater(bin), zero, bin);
+            let bin = L::U::select(bin.greater(last), last, bin);
+            let i = place(bins::<L>(sx, x), sxd, bins::<L>(sxd, x_dot));
+            let i = i
+                .mul_lo32(L::U::splat(self.swingup_theta_bins as u64))
+                .add(bin);
+            L::U::splat(self.n_balance as u64).add(place(i, sthd, bins::<L>(sthd, theta_dot)))
+        };
+        L::U::select(upright, balance, swingup)
     }
 }
 
@@ -297,10 +289,24 @@ mod tests {
 
     #[test]
     fn edges_are_left_closed() {
-        assert_eq!(bin(&[-0.8, 0.8], -0.8), 1);
-        assert_eq!(bin(&[-0.8, 0.8], -0.800_000_1), 0);
-        assert_eq!(bin(&[-0.8, 0.8], 0.8), 2);
-        assert_eq!(bin(&[-0.8, 0.8], 100.0), 2);
+        let bin = |v| bins::<Scalar>(&[-0.8, 0.8], v);
+        assert_eq!(bin(-0.8), 1);
+        assert_eq!(bin(-0.800_000_1), 0);
+        assert_eq!(bin(0.8), 2);
+        assert_eq!(bin(100.0), 2);
+    }
+
+    #[test]
+    fn degrees_are_those_of_to_degrees() {
+        let mut x = -400.0f64;
+        while x < 400.0 {
+            assert_eq!(
+                (x * DEGREES_PER_RADIAN).to_bits(),
+                x.to_degrees().to_bits(),
+                "{x}"
+            );
+            x += 0.000_913;
+        }
     }
 
     #[test]

@@ -6,6 +6,7 @@
 //! observers ([`wrap_angle`]) do.
 
 use super::trig::sin_cos;
+use crate::lanes::{Lanes, Mask, Real, Scalar};
 
 /// Cart mass m_c in kg (paper §4.2).
 pub const CART_MASS: f64 = 1.0;
@@ -133,84 +134,177 @@ impl CartPoleState {
     pub const fn to_array(self) -> [f64; 4] {
         [self.x, self.x_dot, self.theta, self.theta_dot]
     }
+
+    /// The state of the array `[x, ẋ, θ, θ̇]`.
+    pub const fn from_array([x, x_dot, theta, theta_dot]: [f64; 4]) -> Self {
+        CartPoleState::new(x, x_dot, theta, theta_dot)
+    }
 }
 
-/// sgn with sgn(0) = 0 (`f64::signum(0.0)` is 1, which would put friction on a cart at rest).
-#[inline]
-fn sgn(v: f64) -> f64 {
-    // Without branches (the cart's velocity changes sign unpredictably): 1, −1 or 0 exactly.
-    f64::from(i8::from(v > 0.0) - i8::from(v < 0.0))
+/// The parts of Florian's equations that do not depend on the sign of the normal force.
+#[derive(Clone, Copy)]
+struct Florian<F> {
+    total_mass: F,
+    ml: F,
+    g: F,
+    muc: F,
+    l: F,
+    mp: F,
+    thd2: F,
+    /// μ_p·θ̇/(m_p·l).
+    pole: F,
+    force: F,
+    sin: F,
+    cos: F,
+}
+
+impl<F: Real> Florian<F> {
+    #[inline(always)]
+    fn new(p: &CartPoleParams, theta_dot: F, force: F, sin: F, cos: F) -> Self {
+        let c = F::splat;
+        let ml = c(p.pole_mass * p.pole_half_length);
+        Florian {
+            total_mass: c(p.cart_mass + p.pole_mass),
+            ml,
+            g: c(p.gravity),
+            muc: c(p.cart_friction),
+            l: c(p.pole_half_length),
+            mp: c(p.pole_mass),
+            thd2: theta_dot * theta_dot,
+            pole: c(p.pole_friction) * theta_dot / ml,
+            force,
+            sin,
+            cos,
+        }
+    }
+
+    /// θ̈ under the sign `sign` of N_c·ẋ.
+    #[inline(always)]
+    fn theta_acc(&self, sign: F) -> F {
+        let Florian {
+            total_mass,
+            ml,
+            g,
+            muc,
+            l,
+            mp,
+            thd2,
+            pole,
+            force,
+            sin,
+            cos,
+        } = *self;
+        let temp = (force + ml * thd2 * (sin + muc * sign * cos)) / total_mass - muc * g * sign;
+        (g * sin - cos * temp - pole)
+            / (l * (F::splat(4.0 / 3.0) - mp * cos * (cos - muc * sign * sin) / total_mass))
+    }
+
+    /// The normal force N_c under θ̈ = `thdd`.
+    #[inline(always)]
+    fn normal(&self, thdd: F) -> F {
+        self.total_mass * self.g - self.ml * (thdd * self.sin + self.thd2 * self.cos)
+    }
+}
+
+/// sgn with sgn(0) = 0 in every lane (`f64::signum(0.0)` is 1, which would put friction on a
+/// cart at rest): 1, −1 or +0 exactly, without a branch (the cart's velocity changes sign
+/// unpredictably).
+#[inline(always)]
+pub fn sgn<F: Real>(v: F) -> F {
+    let zero = F::splat(0.0);
+    F::select(v.less(zero), F::splat(-1.0), zero) + F::select(zero.less(v), F::splat(1.0), zero)
 }
 
 /// Wraps an angle to [−π, π) for observing, discretising or control; in-range angles are
 /// returned unchanged (bit for bit).
-#[inline]
+#[inline(always)]
 pub fn wrap_angle(theta: f64) -> f64 {
+    wrap(theta)
+}
+
+/// [`wrap_angle`] in every lane; the fold is computed only when some lane needs it.
+#[inline(always)]
+pub fn wrap<F: Real>(theta: F) -> F {
     use std::f64::consts::{PI, TAU};
-    if (-PI..PI).contains(&theta) {
-        theta
-    } else {
-        let wrapped = theta - TAU * super::trig::floor((theta + PI) / TAU);
-        // Rounding can land exactly on +π; fold it to the left end of the interval.
-        if wrapped >= PI {
-            wrapped - TAU
-        } else {
-            wrapped
-        }
+    let in_range = F::splat(-PI).less_eq(theta) & theta.less(F::splat(PI));
+    if in_range.all() {
+        return theta;
     }
+    let wrapped = theta - F::splat(TAU) * ((theta + F::splat(PI)) / F::splat(TAU)).floor();
+    // Rounding can land exactly on +π; fold it to the left end of the interval.
+    let wrapped = F::select(
+        wrapped.greater_eq(F::splat(PI)),
+        wrapped - F::splat(TAU),
+        wrapped,
+    );
+    F::select(in_range, theta, wrapped)
 }
 
 impl CartPoleParams {
     /// Accelerations `(ẍ, θ̈)` at `state` under `force`.
     #[inline]
     pub fn accelerations(&self, state: &CartPoleState, force: f64) -> (f64, f64) {
-        let (sin, cos) = sin_cos(state.theta);
+        let (sin, cos) = sin_cos::<Scalar>(state.theta);
+        self.accelerations_in(state.x_dot, state.theta_dot, force, sin, cos)
+    }
+
+    /// Accelerations `(ẍ, θ̈)` in every lane, from ẋ, θ̇, the force and the sine and cosine of θ.
+    #[inline(always)]
+    pub fn accelerations_in<F: Real>(
+        &self,
+        x_dot: F,
+        theta_dot: F,
+        force: F,
+        sin: F,
+        cos: F,
+    ) -> (F, F) {
         match self.friction {
-            Friction::Florian => self.florian(state, force, sin, cos),
-            Friction::Barto => self.barto(state, force, sin, cos),
+            Friction::Florian => self.florian(x_dot, theta_dot, force, sin, cos),
+            Friction::Barto => self.barto(x_dot, theta_dot, force, sin, cos),
         }
     }
 
     /// Florian's corrected equations, in docs/method.md §3's order of operations.
-    #[inline]
-    fn florian(&self, s: &CartPoleState, force: f64, sin: f64, cos: f64) -> (f64, f64) {
-        let total_mass = self.cart_mass + self.pole_mass;
-        let ml = self.pole_mass * self.pole_half_length;
-        let g = self.gravity;
-        let muc = self.cart_friction;
-        let thd2 = s.theta_dot * s.theta_dot;
-        let theta_acc = |sign: f64| {
-            let temp = (force + ml * thd2 * (sin + muc * sign * cos)) / total_mass - muc * g * sign;
-            (g * sin - cos * temp - self.pole_friction * s.theta_dot / ml)
-                / (self.pole_half_length
-                    * (4.0 / 3.0 - self.pole_mass * cos * (cos - muc * sign * sin) / total_mass))
-        };
-        // First assume N_c > 0, so sgn(N_c·ẋ) = sgn(ẋ); if the normal force comes out negative,
-        // flip the sign and recompute.
-        let mut sign = sgn(s.x_dot);
-        let mut thdd = theta_acc(sign);
-        let mut normal = total_mass * g - ml * (thdd * sin + thd2 * cos);
-        if normal < 0.0 {
-            sign = -sign;
-            thdd = theta_acc(sign);
-            normal = total_mass * g - ml * (thdd * sin + thd2 * cos);
+    #[inline(always)]
+    fn florian<F: Real>(&self, x_dot: F, theta_dot: F, force: F, sin: F, cos: F) -> (F, F) {
+        let f = Florian::new(self, theta_dot, force, sin, cos);
+        // First assume N_c > 0, so sgn(N_c·ẋ) = sgn(ẋ); where the normal force comes out
+        // negative, flip the sign and recompute (in every lane when any lane needs it, kept
+        // only where it was needed).
+        let sign = sgn(x_dot);
+        let mut thdd = f.theta_acc(sign);
+        let mut n = f.normal(thdd);
+        let negative = n.less(F::splat(0.0));
+        if negative.any() {
+            let flipped = f.theta_acc(-sign);
+            thdd = F::select(negative, flipped, thdd);
+            n = F::select(negative, f.normal(flipped), n);
         }
-        let xdd = (force + ml * thd2 * sin - muc * normal * sgn(normal * s.x_dot)) / total_mass
+        let Florian {
+            total_mass,
+            ml,
+            muc,
+            thd2,
+            ..
+        } = f;
+        let xdd = (force + ml * thd2 * sin - muc * n * sgn(n * x_dot)) / total_mass
             - ml * thdd * cos / total_mass;
         (xdd, thdd)
     }
 
     /// Barto et al.'s 1983 equations; with μ = 0 the same operations as [`Self::florian`].
-    #[inline]
-    fn barto(&self, s: &CartPoleState, force: f64, sin: f64, cos: f64) -> (f64, f64) {
-        let total_mass = self.cart_mass + self.pole_mass;
-        let ml = self.pole_mass * self.pole_half_length;
-        let g = self.gravity;
-        let thd2 = s.theta_dot * s.theta_dot;
-        let friction = self.cart_friction * sgn(s.x_dot);
+    #[inline(always)]
+    fn barto<F: Real>(&self, x_dot: F, theta_dot: F, force: F, sin: F, cos: F) -> (F, F) {
+        let c = F::splat;
+        let total_mass = c(self.cart_mass + self.pole_mass);
+        let ml = c(self.pole_mass * self.pole_half_length);
+        let g = c(self.gravity);
+        let thd2 = theta_dot * theta_dot;
+        let friction = c(self.cart_friction) * sgn(x_dot);
         let temp = (force + ml * thd2 * sin - friction) / total_mass;
-        let thdd = (g * sin - cos * temp - self.pole_friction * s.theta_dot / ml)
-            / (self.pole_half_length * (4.0 / 3.0 - self.pole_mass * cos * cos / total_mass));
+        let thdd = (g * sin - cos * temp - c(self.pole_friction) * theta_dot / ml)
+            / (c(self.pole_half_length)
+                * (c(4.0 / 3.0) - c(self.pole_mass) * cos * cos / total_mass));
         let xdd = (force + ml * thd2 * sin - friction) / total_mass - ml * thdd * cos / total_mass;
         (xdd, thdd)
     }
@@ -218,24 +312,30 @@ impl CartPoleParams {
     /// Advances `state` by one time step under `force`.
     #[inline(always)]
     pub fn step(&self, state: &CartPoleState, force: f64) -> CartPoleState {
-        let (xdd, thdd) = self.accelerations(state, force);
-        let dt = self.dt;
+        CartPoleState::from_array(self.advance::<Scalar>(state.to_array(), force))
+    }
+
+    /// [`Self::step`] in every lane, each under its own force: the state as `[x, ẋ, θ, θ̇]`.
+    #[inline(always)]
+    pub fn advance<L: Lanes>(
+        &self,
+        [x, x_dot, theta, theta_dot]: [L::F; 4],
+        force: L::F,
+    ) -> [L::F; 4] {
+        let (sin, cos) = sin_cos::<L>(theta);
+        let (xdd, thdd) = self.accelerations_in(x_dot, theta_dot, force, sin, cos);
+        let dt = L::F::splat(self.dt);
         match self.integrator {
-            Integrator::Euler => CartPoleState {
-                x: state.x + dt * state.x_dot,
-                x_dot: state.x_dot + dt * xdd,
-                theta: state.theta + dt * state.theta_dot,
-                theta_dot: state.theta_dot + dt * thdd,
-            },
+            Integrator::Euler => [
+                x + dt * x_dot,
+                x_dot + dt * xdd,
+                theta + dt * theta_dot,
+                theta_dot + dt * thdd,
+            ],
             Integrator::SemiImplicit => {
-                let x_dot = state.x_dot + dt * xdd;
-                let theta_dot = state.theta_dot + dt * thdd;
-                CartPoleState {
-                    x: state.x + dt * x_dot,
-                    x_dot,
-                    theta: state.theta + dt * theta_dot,
-                    theta_dot,
-                }
+                let x_dot = x_dot + dt * xdd;
+                let theta_dot = theta_dot + dt * thdd;
+                [x + dt * x_dot, x_dot, theta + dt * theta_dot, theta_dot]
             }
         }
     }
@@ -263,9 +363,10 @@ mod tests {
 
     #[test]
     fn sgn_of_zero_is_zero() {
-        assert_eq!(sgn(0.0), 0.0);
-        assert_eq!(sgn(-0.0), 0.0);
+        assert_eq!(sgn(0.0).to_bits(), 0.0f64.to_bits());
+        assert_eq!(sgn(-0.0).to_bits(), 0.0f64.to_bits());
         assert_eq!(sgn(-2.0), -1.0);
+        assert_eq!(sgn(1e-300), 1.0);
     }
 
     #[test]

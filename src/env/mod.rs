@@ -3,5 +3,4 @@
 pub mod boxes;
 pub mod cartpole;
 pub mod gridworld;
-pub mod lanes;
 pub mod trig;

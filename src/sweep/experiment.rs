@@ -5,6 +5,7 @@
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicBool, Ordering};
 
+use crate::agent::rule::QLearning;
 use crate::agent::{AgentParams, QTable};
 use crate::control::lq::LqController;
 use crate::env::boxes::{Boxes, BoxesPreset};
@@ -301,6 +302,13 @@ impl Experiment {
         }
     }
 
+    /// The learning rule every cell follows.
+    fn rule(&self) -> QLearning {
+        QLearning {
+            bootstrap: self.spec.agent.bootstrap,
+        }
+    }
+
     fn agent(&self, cell: &Cell) -> AgentParams {
         AgentParams {
             alpha: cell.alpha,
@@ -328,7 +336,7 @@ impl Experiment {
             episodes: self.spec.episodes,
             max_steps: g.max_steps,
             eval_max_steps: g.eval_max_steps,
-            bootstrap: self.spec.agent.bootstrap,
+            rule: self.rule(),
             advice_episodes: cell.advice_episodes,
             streams: Default::default(),
             evaluation_shortcuts: true,
@@ -346,6 +354,7 @@ impl Experiment {
             boxes: boxes.get(&cell.boxes.unwrap_or_default())?,
             task: *task,
             agent: self.agent(cell),
+            rule: self.rule(),
             supervisor: if cell.is_baseline() { None } else { Some(*lq) },
             supervisor_fraction: cell.supervisor_fraction,
             lq: *lq,

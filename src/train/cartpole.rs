@@ -10,13 +10,16 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use rand::RngExt;
 
+use crate::agent::policy::{AdviceMode, Fraction, choose};
+use crate::agent::rule::{NextState, QLearning, Rule, target, update};
 use crate::agent::{AgentParams, Chance, QTable};
 use crate::control::battery::{Battery, battery, evenly_spaced};
 use crate::control::{LqController, run_recovery, simulate};
 use crate::env::boxes::{Boxes, UPRIGHT_LIMIT_DEG};
 use crate::env::cartpole::{CartPoleParams, CartPoleState, forces, wrap_angle};
-use crate::seed::{RunSeeds, SrlRng, Stream};
-use crate::supervisor::follows_advice;
+use crate::lanes::Scalar;
+use crate::lanes::rng::Xoshiro;
+use crate::seed::{RunSeeds, SrlRng, Stream, xoshiro_state};
 
 /// The two cart-pole tasks of docs/method.md §3.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -68,7 +71,7 @@ pub const ENTRY_STEPS: usize = 10;
 
 /// Everything that defines a cart-pole training run except its seeds.
 #[derive(Debug, Clone)]
-pub struct CartPoleTraining<'a> {
+pub struct CartPoleTraining<'a, R = QLearning> {
     /// Physics.
     pub params: CartPoleParams,
     /// The discretisation.
@@ -77,6 +80,8 @@ pub struct CartPoleTraining<'a> {
     pub task: CartPoleTask,
     /// Learning hyperparameters.
     pub agent: AgentParams,
+    /// The learning rule.
+    pub rule: R,
     /// The LQ supervisor (explore mode); `None` for plain Q-learning.
     pub supervisor: Option<LqController>,
     /// Supervisor fraction f ∈ [0, 1].
@@ -240,7 +245,7 @@ impl Scores {
     }
 }
 
-impl<'a> CartPoleTraining<'a> {
+impl<'a, R: Rule> CartPoleTraining<'a, R> {
     /// Whether the supervisor advises in training episode `episode` (from 1).
     pub(crate) fn advising_in(&self, episode: u32) -> bool {
         self.advice_episodes.is_none_or(|k| episode <= k)
@@ -350,16 +355,17 @@ impl<'a> CartPoleTraining<'a> {
     }
 
     /// A learner for this training: a fresh Q-table and the run's generators.
-    pub fn learner(&self, seeds: &RunSeeds) -> CartPoleLearner<'_, 'a> {
+    pub fn learner(&self, seeds: &RunSeeds) -> CartPoleLearner<'_, 'a, R> {
+        let stream = |s| Xoshiro::from_states(|_| xoshiro_state(seeds.rng_seed(s)));
         CartPoleLearner {
             training: self,
             q: QTable::new(self.boxes.n_states(), self.agent.q_init),
             environment: seeds.rng(Stream::Environment),
-            explore: seeds.rng(Stream::Exploration),
-            supervise: seeds.rng(Stream::Supervisor),
+            explore: stream(Stream::Exploration),
+            supervise: stream(Stream::Supervisor),
             advising: true,
-            explore_chance: Chance::new(self.agent.epsilon),
-            coin: Chance::new(self.supervisor_fraction),
+            epsilon: Chance::new(self.agent.epsilon).threshold(),
+            fraction: Fraction::new(|_| self.supervisor_fraction),
         }
     }
 
@@ -510,24 +516,24 @@ pub fn entry_commands(
 
 /// A cart-pole agent in training: its Q-table and generators.
 #[derive(Debug, Clone)]
-pub struct CartPoleLearner<'t, 'a> {
-    training: &'t CartPoleTraining<'a>,
+pub struct CartPoleLearner<'t, 'a, R = QLearning> {
+    training: &'t CartPoleTraining<'a, R>,
     q: QTable<3>,
     environment: SrlRng,
-    explore: SrlRng,
-    supervise: SrlRng,
+    explore: Xoshiro<u64>,
+    supervise: Xoshiro<u64>,
     /// Whether the supervisor still advises (advice may be withdrawn after some episodes).
     advising: bool,
-    /// The exploration test (ε).
-    explore_chance: Chance,
+    /// The exploration test's threshold (ε).
+    epsilon: u64,
     /// The advice coin (f).
-    coin: Chance,
+    fraction: Fraction<Scalar>,
 }
 
-impl<'t, 'a> CartPoleLearner<'t, 'a> {
+impl<'t, 'a, R: Rule> CartPoleLearner<'t, 'a, R> {
     /// The training this learner follows.
     #[inline(always)]
-    pub(crate) fn training(&self) -> &'t CartPoleTraining<'a> {
+    pub(crate) fn training(&self) -> &'t CartPoleTraining<'a, R> {
         self.training
     }
 
@@ -539,6 +545,26 @@ impl<'t, 'a> CartPoleLearner<'t, 'a> {
     /// Whether the supervisor still advises; set before each episode.
     pub(crate) fn set_advising(&mut self, advising: bool) {
         self.advising = advising;
+    }
+
+    /// Whether the LQ's advice is offered in box `s` (explore mode: on an exploration step).
+    #[inline(always)]
+    pub(crate) fn advised_in(&self, s: usize) -> bool {
+        let t = self.training;
+        t.supervisor.is_some() && self.advising && s < t.boxes.n_balance_states()
+    }
+
+    /// The supervisor's action in `state` (the LQ's nearest action).
+    #[inline(always)]
+    pub(crate) fn supervisor_action(&self, state: &CartPoleState) -> usize {
+        let lq = self.training.supervisor.as_ref().expect("a supervised run");
+        lq.nearest_action(lq.command(state))
+    }
+
+    /// The Q-table learned so far, to write.
+    #[inline(always)]
+    pub(crate) fn q_mut(&mut self) -> &mut QTable<3> {
+        &mut self.q
     }
 
     /// The start of the next training episode (draws from the environment stream).
@@ -553,31 +579,37 @@ impl<'t, 'a> CartPoleLearner<'t, 'a> {
     #[inline(always)]
     pub(crate) fn choose(&mut self, state: &CartPoleState, s: usize) -> usize {
         let t = self.training;
-        if !self.explore_chance.sample(&mut self.explore) {
-            return self.q.greedy_random_flat(s, &mut self.explore);
-        }
+        let advised = self.advised_in(s);
+        let choice = choose::<Scalar, 3>(
+            self.q.row(s),
+            true,
+            advised,
+            AdviceMode::Explore,
+            &self.fraction,
+            self.epsilon,
+            &mut self.explore,
+            &mut self.supervise,
+        );
         match &t.supervisor {
-            Some(lq)
-                if self.advising
-                    && s < t.boxes.n_balance_states()
-                    && follows_advice(t.supervisor_fraction, self.coin, &mut self.supervise) =>
-            {
-                lq.nearest_action(lq.command(state))
-            }
-            _ => self.explore.random_range(0..3u32) as usize,
+            // The LQ's command is computed only where its advice is taken.
+            Some(lq) if choice.follow => lq.nearest_action(lq.command(state)),
+            _ => choice.action as usize,
         }
     }
 
-    /// The Q-learning update for taking `action` in box `s` with the outcome `step`.
+    /// The rule's update for taking `action` in box `s` with the outcome `step`.
     #[inline(always)]
     pub(crate) fn learn(&mut self, s: usize, action: usize, step: &Transition) {
-        let AgentParams { alpha, gamma, .. } = self.training.agent;
-        let target = if step.terminal {
-            step.reward
-        } else {
-            step.reward + gamma * self.q.max(step.box_index)
-        };
-        self.q.update(s, action, target, alpha);
+        let t = self.training;
+        let AgentParams { alpha, gamma, .. } = t.agent;
+        let next = self.q.row(step.box_index);
+        let value = t.rule.value::<Scalar, 3>(next, &NextState::unadvised());
+        let new = update(
+            self.q.get(s, action),
+            alpha,
+            target(step.reward, gamma, value, step.terminal),
+        );
+        self.q.set(s, action, new);
     }
 
     /// Gives up the learned table.

@@ -1,27 +1,27 @@
-//! The grid world with waypoint advice (docs/method.md §2, §2, §4).
+//! The grid world with waypoint advice (docs/method.md §1, §2, §4): what defines a training,
+//! the greedy evaluation after every episode and the endpoints. The training steps themselves
+//! are [`lanes`]' code, at width 1 for a run alone.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use crate::agent::{AgentParams, Chance, QTable, greedy_first};
+use crate::agent::rule::{QLearning, Rule};
+use crate::agent::{AgentParams, QTable, greedy_first};
 use crate::env::gridworld::{GridWorld, N_ACTIONS};
-use crate::seed::{RunSeeds, SrlRng, Stream};
-use crate::supervisor::{NO_ADVICE, follows_advice};
+use crate::lanes::Scalar;
+use crate::seed::RunSeeds;
+use crate::supervisor::NO_ADVICE;
+
+pub use crate::agent::rule::Bootstrap;
 
 pub mod lanes;
+
+use lanes::{GridLaneControl, GridLaneRun, Group, Tables};
 
 /// Tracks "first evaluation from which every later one succeeds" and "first success".
 #[derive(Debug, Clone, Copy, Default)]
 struct ConvergenceTracker {
     first_success: Option<u32>,
     streak_start: Option<u32>,
-}
-
-/// What a run reports while it runs: whether to go on, and each episode.
-trait Watch {
-    /// Whether the run is to be dropped (asked before every episode).
-    fn abandoned(&self) -> bool;
-    /// The run finished `episode` (and its evaluation).
-    fn episode(&mut self, episode: &GridEpisode);
 }
 
 impl ConvergenceTracker {
@@ -44,25 +44,9 @@ impl ConvergenceTracker {
     }
 }
 
-/// How the value of an advised next state is bootstrapped in override mode.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum Bootstrap {
-    /// V(s′) = f·Q(s′, advice) + (1 − f)·max Q(s′) at advised s′ (docs/method.md §1, the default).
-    #[default]
-    AdviceConsistent,
-    /// V(s′) = max Q(s′) everywhere: the naive rule, kept to demonstrate the waypoint trap
-    /// (untried actions at a waypoint keep Q = 0 and lure the agent into circling).
-    PlainMax,
-}
-
-crate::named!(Bootstrap, "bootstrap rule", {
-    AdviceConsistent => "advice-consistent",
-    PlainMax => "plain-max",
-});
-
 /// Everything that defines a grid-world training run except its seeds.
 #[derive(Debug, Clone)]
-pub struct GridTraining<'a> {
+pub struct GridTraining<'a, R = QLearning> {
     /// The MDP.
     pub world: &'a GridWorld,
     /// Per-state advised action ([`NO_ADVICE`] where none); empty for no supervisor.
@@ -77,8 +61,8 @@ pub struct GridTraining<'a> {
     pub max_steps: u32,
     /// Step limit of the greedy evaluation after each episode (default 200).
     pub eval_max_steps: u32,
-    /// Bootstrap rule at advised next states.
-    pub bootstrap: Bootstrap,
+    /// The learning rule (Q-learning with its bootstrap at advised next states).
+    pub rule: R,
     /// Advice is given in the first this many episodes only, then withdrawn (training and
     /// evaluation continue without it); `None` = throughout.
     pub advice_episodes: Option<u32>,
@@ -124,11 +108,6 @@ impl EvaluationCache {
     pub(crate) fn path(&self) -> &[u64] {
         &self.path
     }
-
-    #[inline]
-    fn on_path(&self, state: usize) -> bool {
-        self.path[state / 64] & (1 << (state % 64)) != 0
-    }
 }
 
 /// How a run's exploration and supervisor generators are laid out. It decides how long a
@@ -166,7 +145,7 @@ pub struct GridOutcome {
     pub total_steps: u64,
 }
 
-impl<'a> GridTraining<'a> {
+impl<'a, R: Rule> GridTraining<'a, R> {
     fn advised(&self, state: usize) -> Option<usize> {
         match self.advice.get(state) {
             Some(&a) if a != NO_ADVICE && self.supervisor_fraction > 0.0 => Some(a as usize),
@@ -180,7 +159,7 @@ impl<'a> GridTraining<'a> {
     }
 
     /// The training without advice, as after its withdrawal.
-    fn withdrawn(&self) -> GridTraining<'a> {
+    fn withdrawn(&self) -> GridTraining<'a, R> {
         GridTraining {
             advice: &[],
             ..self.clone()
@@ -224,13 +203,15 @@ impl<'a> GridTraining<'a> {
         result
     }
 
-    /// A learner for this training: a fresh Q-table and the run's generators.
-    pub fn learner(&self, seeds: &RunSeeds) -> GridLearner<'_, 'a> {
+    /// A learner for this training: a fresh Q-table and the run's generators, one episode
+    /// at a time (no evaluations).
+    pub fn learner(&self, seeds: &RunSeeds) -> GridLearner<'_, 'a, R> {
+        let mut group = Group::new(self.world, self.rule);
+        group.prepare(0, (0, self, *seeds));
         GridLearner {
-            training: self,
-            q: QTable::new(self.world.n_states(), self.agent.q_init),
-            explore: seeds.rng(Stream::Exploration),
-            supervise: seeds.rng(Stream::Supervisor),
+            group,
+            tables: Tables::new(self.world),
+            episode: 0,
         }
     }
 
@@ -247,72 +228,48 @@ impl<'a> GridTraining<'a> {
         abandon: &AtomicBool,
         on_episode: impl FnMut(&GridEpisode),
     ) -> Option<GridOutcome> {
-        struct Flag<'f, F> {
-            abandon: &'f AtomicBool,
+        self.run_with_table(seeds, abandon, on_episode)
+            .map(|(outcome, _)| outcome)
+    }
+
+    /// [`Self::run_until`], with the learned Q-table: the lanes' code at width 1.
+    pub fn run_with_table(
+        &self,
+        seeds: &RunSeeds,
+        abandon: &AtomicBool,
+        on_episode: impl FnMut(&GridEpisode),
+    ) -> Option<(GridOutcome, QTable<N_ACTIONS>)> {
+        /// One run, handed to the lanes once.
+        struct One<'t, 'a, R, F> {
+            run: Option<GridLaneRun<'t, 'a, R>>,
+            abandon: &'t AtomicBool,
             on_episode: F,
+            done: Option<(GridOutcome, QTable<N_ACTIONS>)>,
         }
-        impl<F: FnMut(&GridEpisode)> Watch for Flag<'_, F> {
+        impl<'t, 'a, R: Rule, F: FnMut(&GridEpisode)> GridLaneControl<'t, 'a, R> for One<'t, 'a, R, F> {
+            fn next_run(&mut self) -> Option<GridLaneRun<'t, 'a, R>> {
+                self.run.take()
+            }
             fn abandoned(&self) -> bool {
                 self.abandon.load(Ordering::Relaxed)
             }
-            fn episode(&mut self, episode: &GridEpisode) {
+            fn episode(&mut self, _: u64, episode: &GridEpisode) {
                 (self.on_episode)(episode)
             }
-        }
-        self.run_watched(
-            seeds,
-            &mut Flag {
-                abandon,
-                on_episode,
-            },
-        )
-        .map(|(outcome, _)| outcome)
-    }
-
-    /// The run itself: `watch` is asked before every episode whether to go on (`None` when
-    /// not) and told of every episode; returns the outcome and the learned Q-table.
-    fn run_watched(
-        &self,
-        seeds: &RunSeeds,
-        watch: &mut impl Watch,
-    ) -> Option<(GridOutcome, QTable<N_ACTIONS>)> {
-        let mut learner = self.learner(seeds);
-        let unadvised = self.withdrawn();
-        let mut convergence = ConvergenceTracker::default();
-        let mut total_steps = 0u64;
-        let mut cache = self
-            .evaluation_shortcuts
-            .then(|| EvaluationCache::new(self.world.n_states()));
-        for episode in 1..=self.episodes {
-            if watch.abandoned() {
-                return None;
+            fn finished(&mut self, _: u64, outcome: GridOutcome, q: &[[f64; N_ACTIONS]]) {
+                self.done = Some((outcome, QTable::from_rows(q.to_vec())));
             }
-            let phase = if self.advising(episode) {
-                self
-            } else {
-                &unadvised
-            };
-            if self.streams == Streams::PerEpisode {
-                learner.explore = seeds.episode_rng(Stream::Exploration, episode);
-                learner.supervise = seeds.episode_rng(Stream::Supervisor, episode);
-            }
-            let (steps, episode_return) = learner.episode_of(phase, cache.as_mut());
-            total_steps += u64::from(steps);
-            let eval_length = match cache.as_mut() {
-                Some(cache) => {
-                    phase.evaluate_cached(learner.q.rows(), cache, self.advising(episode))
-                }
-                None => phase.evaluate(&learner.q),
-            };
-            convergence.record(episode, eval_length == Some(self.world.optimal_length()));
-            watch.episode(&GridEpisode {
-                episode,
-                steps,
-                episode_return,
-                eval_length,
-            });
         }
-        Some((convergence.outcome(total_steps), learner.q))
+        let mut one = One {
+            run: Some((0, self, *seeds)),
+            abandon,
+            on_episode,
+            done: None,
+        };
+        if !lanes::drive::<Scalar, 1, 1, R>(&mut one) {
+            return None;
+        }
+        one.done
     }
 
     /// The evaluation policy from S: greedy on Q (lowest index on ties), advice taken at advised
@@ -338,81 +295,25 @@ impl<'a> GridTraining<'a> {
     }
 }
 
-/// A grid-world agent in training: its Q-table and generators. [`GridTraining::run`] drives it
-/// episode by episode; benchmarks drive it directly.
-#[derive(Debug, Clone)]
-pub struct GridLearner<'t, 'a> {
-    training: &'t GridTraining<'a>,
-    q: QTable<N_ACTIONS>,
-    explore: SrlRng,
-    supervise: SrlRng,
+/// A grid-world agent in training, one episode at a time (benchmarks drive it; a run is
+/// [`GridTraining::run`]).
+pub struct GridLearner<'t, 'a, R> {
+    group: Group<'t, 'a, Scalar, 1, R>,
+    tables: Tables<'t>,
+    episode: u32,
 }
 
-impl GridLearner<'_, '_> {
+impl<R: Rule> GridLearner<'_, '_, R> {
     /// The Q-table learned so far.
-    pub fn q(&self) -> &QTable<N_ACTIONS> {
-        &self.q
+    pub fn q(&self) -> &[[f64; N_ACTIONS]] {
+        self.group.q(0)
     }
 
     /// One training episode from S; returns (steps, return).
     pub fn episode(&mut self) -> (u32, f64) {
-        let t = self.training;
-        self.episode_of(t, None)
-    }
-
-    /// One training episode under the rules of `t` (the training, or it with advice withdrawn);
-    /// marks `cache` dirty when an update changes the greedy action of a state on its path.
-    fn episode_of(
-        &mut self,
-        t: &GridTraining<'_>,
-        mut cache: Option<&mut EvaluationCache>,
-    ) -> (u32, f64) {
-        let AgentParams {
-            alpha,
-            gamma,
-            epsilon,
-            ..
-        } = t.agent;
-        let f = t.supervisor_fraction;
-        let (explore, coin) = (Chance::new(epsilon), Chance::new(f));
-        let world = t.world;
-        let q = &mut self.q;
-        let mut state = world.start();
-        let mut steps = 0u32;
-        let mut episode_return = 0.0;
-        loop {
-            // Override advice: at a waypoint the advised action with probability f.
-            let action = match t.advised(state) {
-                Some(advice) if follows_advice(f, coin, &mut self.supervise) => advice,
-                _ => q.epsilon_greedy(state, explore, &mut self.explore),
-            };
-            let (next, reward, terminal) = world.step(state, action);
-            let target = if terminal {
-                reward
-            } else {
-                // Advice-consistent bootstrap: V(s′) = f·Q(s′, advice) + (1 − f)·max Q(s′).
-                let value = match t.advised(next) {
-                    Some(advice) if t.bootstrap == Bootstrap::AdviceConsistent => {
-                        f * q.get(next, advice) + (1.0 - f) * q.max(next)
-                    }
-                    _ => q.max(next),
-                };
-                reward + gamma * value
-            };
-            match cache.as_deref_mut() {
-                Some(c) if !c.dirty && c.on_path(state) => {
-                    let before = q.greedy_first(state);
-                    q.update(state, action, target, alpha);
-                    c.dirty = q.greedy_first(state) != before;
-                }
-                _ => q.update(state, action, target, alpha),
-            }
-            steps += 1;
-            episode_return += reward;
-            state = next;
-            if terminal || steps >= t.max_steps {
-                return (steps, episode_return);
-            }
-        }
+        self.episode += 1;
+        self.group.begin_episode(0, self.episode);
+        while self.group.tick(&self.tables) == 0 {}
+        self.group.so_far(0)
     }
 }

@@ -3,32 +3,59 @@
 //! Each of the [`LANES`] lanes carries one run: its learner, its generators and where it is in
 //! its budget (a training episode, or one start of a greedy evaluation). A tick chooses every
 //! lane's action with the run's own scalar code (the learner's ε-greedy choice with advice, or
-//! the greedy rule), advances all states with [`lanes::step`] and their boxes with
-//! [`lanes::index`], then lets each lane learn and keep its counts. A lane whose run ends takes the next run from the
-//! caller. Since every run draws only from its own generators and the lane arithmetic is the
+//! the greedy rule), advances all states with [`CartPoleParams::advance`] and finds their boxes
+//! with [`Boxes::index_of`] (the scalar step's own code, over lanes), then lets each lane learn
+//! and keep its counts. A lane whose run ends takes the next run from the caller. Since every run draws only from its own generators and the lane arithmetic is the
 //! scalar arithmetic bit for bit, each run's episodes and outcome are exactly those of
 //! [`CartPoleTraining::run_until`] (tested in `tests/lanes.rs`), whatever lane it ran in and
 //! whatever ran beside it.
 
 use super::cartpole::{
     CartPoleEpisode, CartPoleEpisodeStats, CartPoleLearner, CartPoleOutcome, CartPoleTraining,
-    Evaluation, Scores,
+    Evaluation, Scores, Transition,
 };
-use crate::agent::QTable;
+use crate::agent::policy::{AdviceMode, Fraction, choose, greedy_first};
+use crate::agent::rule::{NextState, QLearning, Rule, target, update};
+use crate::agent::{Chance, QTable};
 use crate::env::boxes::Boxes;
 use crate::env::cartpole::{CartPoleParams, CartPoleState};
-pub use crate::env::lanes::Isa;
-use crate::env::lanes::{self, LANES, LaneStates};
+pub use crate::lanes::Isa;
+use crate::lanes::rng::Xoshiro;
+use crate::lanes::{Floats, Kernel, Lanes, Real, Wide, dispatch};
+use crate::lanes::{Mask, Word};
 use crate::seed::RunSeeds;
+use crate::seed::{Stream, xoshiro_state};
+
+/// How many runs step at once: eight `f64`, two AVX2 registers, so two independent chains hide
+/// each other's latency (benches/README.md: 8 lanes took 19% less CPU than 4, and 16 lanes,
+/// whose eight Q-tables and registers no longer fit, 85% more).
+pub const LANES: usize = 8;
+
+/// [`LANES`] cart-pole states as `[x, ẋ, θ, θ̇]`, component by component.
+pub type LaneStates = [Floats<LANES>; 4];
+
+/// The state of lane `i`.
+#[inline(always)]
+fn state_of(s: &LaneStates, i: usize) -> CartPoleState {
+    CartPoleState::from_array(s.map(|c| c.0[i]))
+}
+
+/// Sets lane `i` to `state`.
+#[inline(always)]
+fn set_state(s: &mut LaneStates, i: usize, state: &CartPoleState) {
+    for (c, v) in s.iter_mut().zip(state.to_array()) {
+        c.0[i] = v;
+    }
+}
 
 /// A run for the lanes: the caller's id for it, its training and its seeds.
-pub type LaneRun<'t, 'a> = (u64, &'t CartPoleTraining<'a>, RunSeeds);
+pub type LaneRun<'t, 'a, R = QLearning> = (u64, &'t CartPoleTraining<'a, R>, RunSeeds);
 
 /// What the lanes ask for and report while they run.
-pub trait LaneControl<'t, 'a> {
+pub trait LaneControl<'t, 'a, R = QLearning> {
     /// The next run to start, or `None` to start no more. Every run of one call of
     /// [`run_lanes`] must have the same physics (`params`); the rest may differ (cells).
-    fn next_run(&mut self) -> Option<LaneRun<'t, 'a>>;
+    fn next_run(&mut self) -> Option<LaneRun<'t, 'a, R>>;
     /// Whether the runs in flight are to be dropped (checked before every training episode).
     fn abandoned(&self) -> bool;
     /// Run `run` finished `episode` (and the evaluation after it, when one was due).
@@ -40,7 +67,7 @@ pub trait LaneControl<'t, 'a> {
 /// Trains the runs `control` hands out, [`LANES`] at a time, until it hands out no more, on
 /// the fastest instruction set there is. Returns `false` when abandoned (the runs in flight
 /// are dropped; finished ones were reported).
-pub fn run_lanes<'t, 'a: 't>(control: &mut dyn LaneControl<'t, 'a>) -> bool {
+pub fn run_lanes<'t, 'a: 't, R: Rule>(control: &mut dyn LaneControl<'t, 'a, R>) -> bool {
     run_lanes_on(Isa::best(), control)
 }
 
@@ -48,27 +75,19 @@ pub fn run_lanes<'t, 'a: 't>(control: &mut dyn LaneControl<'t, 'a>) -> bool {
 ///
 /// # Panics
 /// If this processor lacks `isa` (see [`Isa::available`]).
-pub fn run_lanes_on<'t, 'a: 't>(isa: Isa, control: &mut dyn LaneControl<'t, 'a>) -> bool {
-    assert!(
-        Isa::available().contains(&isa),
-        "this processor has no {isa:?}"
-    );
-    match isa {
-        Isa::Baseline => Group::default().run(control),
-        // SAFETY: the processor has the instruction set (asserted above).
-        #[cfg(target_arch = "x86_64")]
-        Isa::Avx2 => unsafe { run_avx2(control) },
-        #[cfg(not(target_arch = "x86_64"))]
-        _ => unreachable!("x86-64 only"),
+pub fn run_lanes_on<'t, 'a: 't, R: Rule>(
+    isa: Isa,
+    control: &mut dyn LaneControl<'t, 'a, R>,
+) -> bool {
+    struct Run<'c, 't, 'a, R>(&'c mut dyn LaneControl<'t, 'a, R>);
+    impl<'t, 'a: 't, R: Rule> Kernel for Run<'_, 't, 'a, R> {
+        type Output = bool;
+        #[inline(always)]
+        fn run<L: Lanes>(self) -> bool {
+            Group::<L, R>::default().run(self.0)
+        }
     }
-}
-
-/// The lanes compiled for AVX2: the same operations in 256-bit registers. (No FMA: Rust never
-/// fuses a multiply and an add on its own, so the bits do not change.)
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn run_avx2<'t, 'a: 't>(control: &mut dyn LaneControl<'t, 'a>) -> bool {
-    Group::default().run(control)
+    dispatch(isa, Run(control))
 }
 
 /// Where a lane's run stands.
@@ -85,9 +104,9 @@ enum Phase {
 }
 
 /// One lane's run.
-struct Lane<'t, 'a> {
+struct Lane<'t, 'a, R> {
     run: u64,
-    learner: CartPoleLearner<'t, 'a>,
+    learner: CartPoleLearner<'t, 'a, R>,
     starts: Vec<CartPoleState>,
     scores: Scores,
     total_steps: u64,
@@ -101,23 +120,68 @@ struct Lane<'t, 'a> {
     action: usize,
 }
 
+/// The generators and parameters of four lanes, as lane vectors: what the policy and the
+/// rule draw and compute from, four lanes at a time.
+struct Half<L: Lanes> {
+    explore: Xoshiro<L::U>,
+    supervise: Xoshiro<L::U>,
+    fraction: Fraction<L>,
+    /// The threshold of ε ([`Chance::threshold`]).
+    epsilon: L::U,
+    alpha: L::F,
+    gamma: L::F,
+}
+
+impl<L: Lanes> Half<L> {
+    fn new() -> Self {
+        Half {
+            explore: Xoshiro::from_states(|_| [0; 4]),
+            supervise: Xoshiro::from_states(|_| [0; 4]),
+            fraction: Fraction::new(|_| 0.0),
+            epsilon: L::U::splat(0),
+            alpha: L::F::splat(0.0),
+            gamma: L::F::splat(0.0),
+        }
+    }
+
+    /// Lane `j` set to the run of `training` with `seeds`.
+    fn set<R>(&mut self, j: usize, training: &CartPoleTraining<'_, R>, seeds: &RunSeeds) {
+        let state = |s| xoshiro_state(seeds.rng_seed(s));
+        self.explore.set_lane(j, state(Stream::Exploration));
+        self.supervise.set_lane(j, state(Stream::Supervisor));
+        self.fraction.set_lane(j, training.supervisor_fraction);
+        let epsilon = Chance::new(training.agent.epsilon).threshold();
+        self.epsilon = self.epsilon.with_lane(j, epsilon);
+        self.alpha = self.alpha.with_lane(j, training.agent.alpha);
+        self.gamma = self.gamma.with_lane(j, training.agent.gamma);
+    }
+}
+
+/// A row of three zeros, for the lanes without a run.
+const IDLE_ROW: [f64; 3] = [0.0; 3];
+
 /// The lanes and their states.
-struct Group<'t, 'a> {
-    lanes: [Option<Lane<'t, 'a>>; LANES],
+struct Group<'t, 'a, L: Lanes, R> {
+    lanes: [Option<Lane<'t, 'a, R>>; LANES],
+    halves: [Half<L>; 2],
     states: LaneStates,
-    /// The physics every run shares (from the first run).
+    /// The physics and the rule every run shares (from the first run).
     params: Option<CartPoleParams>,
+    rule: Option<R>,
     /// The boxes of every active lane when they all have the same, else `None` (each lane
     /// then finds its box on its own).
     shared_boxes: Option<&'t Boxes>,
 }
 
-impl Default for Group<'_, '_> {
+impl<L: Lanes, R> Default for Group<'_, '_, L, R> {
     fn default() -> Self {
+        const { assert!(2 * L::WIDTH == LANES, "two halves of four lanes") };
         Group {
             lanes: std::array::from_fn(|_| None),
-            states: LaneStates::default(),
+            halves: [Half::new(), Half::new()],
+            states: [Floats::splat(0.0); 4],
             params: None,
+            rule: None,
             shared_boxes: None,
         }
     }
@@ -127,9 +191,9 @@ impl Default for Group<'_, '_> {
 #[derive(Debug)]
 struct Abandoned;
 
-impl<'t, 'a: 't> Group<'t, 'a> {
+impl<'t, 'a: 't, L: Lanes, R: Rule> Group<'t, 'a, L, R> {
     #[inline(always)]
-    fn run(mut self, control: &mut dyn LaneControl<'t, 'a>) -> bool {
+    fn run(mut self, control: &mut dyn LaneControl<'t, 'a, R>) -> bool {
         for i in 0..LANES {
             if self.fill(i, control).is_err() {
                 return false;
@@ -137,36 +201,48 @@ impl<'t, 'a: 't> Group<'t, 'a> {
         }
         let mut force = [0.0; LANES];
         let mut boxes = [0usize; LANES];
+        let mut steps: [Option<Transition>; LANES] = [None; LANES];
         while let Some(params) = self
             .params
             .filter(|_| self.lanes.iter().any(Option::is_some))
         {
-            for (i, lane) in self.lanes.iter_mut().enumerate() {
-                force[i] = match lane {
-                    Some(lane) => {
-                        let state = self.states.get(i);
-                        lane.action = match lane.phase {
-                            Phase::Training => lane.learner.choose(&state, lane.s),
-                            Phase::Evaluating { .. } => lane.learner.q().greedy_first(lane.s),
-                        };
-                        lane.learner.training().force(lane.action)
-                    }
-                    None => 0.0,
-                };
+            for h in 0..2 {
+                self.choose(h, &mut force);
             }
-            lanes::step(&params, &mut self.states, &force);
+            self.states = params.advance::<Wide<LANES>>(self.states, Floats(force));
             match self.shared_boxes {
-                Some(shared) => boxes = lanes::index(shared, &self.states),
+                Some(shared) => {
+                    boxes = shared
+                        .index_of::<Wide<LANES>>(self.states)
+                        .0
+                        .map(|b| b as usize)
+                }
                 None => {
                     for (i, lane) in self.lanes.iter().enumerate() {
                         if let Some(lane) = lane {
-                            boxes[i] = lane.learner.training().boxes.index(&self.states.get(i));
+                            boxes[i] = lane
+                                .learner
+                                .training()
+                                .boxes
+                                .index(&state_of(&self.states, i));
                         }
                     }
                 }
             }
-            for (i, &b) in boxes.iter().enumerate() {
-                if self.advance(i, b, control).is_err() {
+            for (i, lane) in self.lanes.iter().enumerate() {
+                steps[i] = lane.as_ref().map(|lane| {
+                    lane.learner
+                        .training()
+                        .arrive(state_of(&self.states, i), boxes[i])
+                });
+            }
+            for h in 0..2 {
+                self.learn(h, &steps);
+            }
+            for (i, step) in steps.iter().enumerate() {
+                if let Some(step) = step
+                    && self.advance(i, step, control).is_err()
+                {
                     return false;
                 }
             }
@@ -174,16 +250,112 @@ impl<'t, 'a: 't> Group<'t, 'a> {
         true
     }
 
+    /// The actions of half `h` (lanes 4h .. 4h + 4) and their forces: the behaviour policy in
+    /// the training lanes, the greedy policy (lowest index on ties) in the evaluating ones.
+    #[inline(always)]
+    fn choose(&mut self, h: usize, force: &mut [f64; LANES]) {
+        let width = L::WIDTH;
+        let lanes = &mut self.lanes[h * width..(h + 1) * width];
+        let rows: [&[f64; 3]; 4] = std::array::from_fn(|j| match &lanes[j] {
+            Some(lane) => lane.learner.q().row(lane.s),
+            None => &IDLE_ROW,
+        });
+        let q = L::columns(&rows[..width]);
+        let training = L::M::from_fn(
+            |j| matches!(&lanes[j], Some(lane) if matches!(lane.phase, Phase::Training)),
+        );
+        let advised =
+            L::M::from_fn(|j| matches!(&lanes[j], Some(lane) if lane.learner.advised_in(lane.s)));
+        let half = &mut self.halves[h];
+        let choice = choose::<L, 3>(
+            &q,
+            training,
+            advised,
+            AdviceMode::Explore,
+            &half.fraction,
+            half.epsilon,
+            &mut half.explore,
+            &mut half.supervise,
+        );
+        let mut action = [0u64; 4];
+        L::U::select(training, choice.action, greedy_first::<L, 3>(&q)).store(&mut action[..width]);
+        let follow = choice.follow.bits();
+        for (j, lane) in lanes.iter_mut().enumerate() {
+            let i = h * width + j;
+            force[i] = match lane {
+                Some(lane) => {
+                    lane.action = if follow >> j & 1 != 0 {
+                        // The LQ's command is computed only where its advice is taken.
+                        lane.learner.supervisor_action(&state_of(&self.states, i))
+                    } else {
+                        action[j] as usize
+                    };
+                    lane.learner.training().force(lane.action)
+                }
+                None => 0.0,
+            };
+        }
+    }
+
+    /// The rule's update in the training lanes of half `h`, each lane having taken its action
+    /// in its box and made the transition `steps[i]`.
+    #[inline(always)]
+    fn learn(&mut self, h: usize, steps: &[Option<Transition>; LANES]) {
+        let width = L::WIDTH;
+        let lanes = &mut self.lanes[h * width..(h + 1) * width];
+        let steps = &steps[h * width..(h + 1) * width];
+        let training =
+            |j: usize| matches!(&lanes[j], Some(lane) if matches!(lane.phase, Phase::Training));
+        if !(0..width).any(training) {
+            return;
+        }
+        let Some(rule) = self.rule else {
+            return;
+        };
+        let next: [&[f64; 3]; 4] = std::array::from_fn(|j| match (&lanes[j], &steps[j]) {
+            (Some(lane), Some(step)) => lane.learner.q().row(step.box_index),
+            _ => &IDLE_ROW,
+        });
+        let value = rule.value::<L, 3>(&L::columns(&next[..width]), &NextState::unadvised());
+        let reward = L::F::from_fn(|j| steps[j].map_or(0.0, |s| s.reward));
+        let terminal = L::M::from_fn(|j| steps[j].is_some_and(|s| s.terminal));
+        let old = L::F::from_fn(|j| match &lanes[j] {
+            Some(lane) => lane.learner.q().get(lane.s, lane.action),
+            None => 0.0,
+        });
+        let half = &self.halves[h];
+        let new = update(old, half.alpha, target(reward, half.gamma, value, terminal));
+        let mut values = [0.0; 4];
+        new.store(&mut values[..width]);
+        for (j, lane) in lanes.iter_mut().enumerate() {
+            if let Some(lane) = lane
+                && matches!(lane.phase, Phase::Training)
+            {
+                let (s, a) = (lane.s, lane.action);
+                lane.learner.q_mut().set(s, a, values[j]);
+            }
+        }
+    }
+
     /// Puts the next run into lane `i`, or leaves it empty when there is none.
-    fn fill(&mut self, i: usize, control: &mut dyn LaneControl<'t, 'a>) -> Result<(), Abandoned> {
+    fn fill(
+        &mut self,
+        i: usize,
+        control: &mut dyn LaneControl<'t, 'a, R>,
+    ) -> Result<(), Abandoned> {
         self.lanes[i] = None;
         // An idle lane keeps a harmless state (hanging at rest) so its arithmetic stays finite.
-        self.states.set(i, &CartPoleState::hanging());
+        set_state(&mut self.states, i, &CartPoleState::hanging());
         while let Some((run, training, seeds)) = control.next_run() {
             let params = *self.params.get_or_insert(training.params);
             assert!(
                 params == training.params,
                 "the runs in one set of lanes share their physics"
+            );
+            let rule = *self.rule.get_or_insert(training.rule);
+            assert!(
+                rule == training.rule,
+                "the runs in one set of lanes follow one rule"
             );
             if training.max_steps == 0 {
                 // Every episode is empty: nothing to put in a lane (a lane moves by steps).
@@ -194,6 +366,7 @@ impl<'t, 'a: 't> Group<'t, 'a> {
                 control.finished(run, outcome, q);
                 continue;
             }
+            self.halves[i / L::WIDTH].set(i % L::WIDTH, training, &seeds);
             self.lanes[i] = Some(Lane {
                 run,
                 learner: training.learner(&seeds),
@@ -227,25 +400,21 @@ impl<'t, 'a: 't> Group<'t, 'a> {
         self.shared_boxes = first.filter(|&b| active.all(|o| std::ptr::eq(o, b)));
     }
 
-    /// Lane `i` after its state moved into box `b`.
+    /// Lane `i` after its transition `step` (learned from, if it was a training step).
     #[inline(always)]
     fn advance(
         &mut self,
         i: usize,
-        b: usize,
-        control: &mut dyn LaneControl<'t, 'a>,
+        step: &Transition,
+        control: &mut dyn LaneControl<'t, 'a, R>,
     ) -> Result<(), Abandoned> {
         let Some(lane) = &mut self.lanes[i] else {
             return Ok(());
         };
         let t = lane.learner.training();
-        let step = t.arrive(self.states.get(i), b);
-        if let Phase::Training = lane.phase {
-            lane.learner.learn(lane.s, lane.action, &step);
-        }
         lane.stats
             .record(&mut lane.upright_run, step.upright, step.reward);
-        lane.s = b;
+        lane.s = step.box_index;
         if step.terminal {
             lane.stats.failed = true;
         }
@@ -259,7 +428,7 @@ impl<'t, 'a: 't> Group<'t, 'a> {
     fn end_episode(
         &mut self,
         i: usize,
-        control: &mut dyn LaneControl<'t, 'a>,
+        control: &mut dyn LaneControl<'t, 'a, R>,
     ) -> Result<(), Abandoned> {
         let lane = self.lanes[i].as_mut().expect("an active lane");
         let t = lane.learner.training();
@@ -298,7 +467,7 @@ impl<'t, 'a: 't> Group<'t, 'a> {
         };
         lane.s = t.boxes.index(&state);
         lane.upright_run = 0;
-        self.states.set(i, &state);
+        set_state(&mut self.states, i, &state);
         Ok(())
     }
 
@@ -308,7 +477,7 @@ impl<'t, 'a: 't> Group<'t, 'a> {
         i: usize,
         training: CartPoleEpisodeStats,
         evaluation: Option<Evaluation>,
-        control: &mut dyn LaneControl<'t, 'a>,
+        control: &mut dyn LaneControl<'t, 'a, R>,
     ) -> Result<(), Abandoned> {
         let lane = self.lanes[i].as_mut().expect("an active lane");
         lane.phase = Phase::Training;
@@ -329,7 +498,7 @@ impl<'t, 'a: 't> Group<'t, 'a> {
     fn next_episode(
         &mut self,
         i: usize,
-        control: &mut dyn LaneControl<'t, 'a>,
+        control: &mut dyn LaneControl<'t, 'a, R>,
     ) -> Result<bool, Abandoned> {
         let lane = self.lanes[i].as_mut().expect("an active lane");
         let t = lane.learner.training();
@@ -348,7 +517,7 @@ impl<'t, 'a: 't> Group<'t, 'a> {
         let state = lane.learner.start();
         lane.s = t.boxes.index(&state);
         lane.upright_run = 0;
-        self.states.set(i, &state);
+        set_state(&mut self.states, i, &state);
         Ok(true)
     }
 }
