@@ -28,6 +28,7 @@ use srl::stats::bootstrap::BootstrapConfig;
 use srl::stats::compare::probability_of_improvement;
 use srl::stats::{KaplanMeier, TimeToEvent, wilson};
 use srl::sweep::Experiment;
+use srl::world::grid::Grid;
 
 /// A second map: open on the left, a wall with one gap on the right, advice at three turns.
 const SECOND_MAP: &str = "[gridworld]\nmap = \"\"\"\n\
@@ -113,7 +114,10 @@ fn pool(
     let experiment = Experiment::new(spec).expect("an experiment");
     let cells = experiment.cells();
     let observe = |cell| -> Vec<TimeToEvent> {
-        let training = experiment.grid_training(cell).expect("a grid cell");
+        let training = experiment
+            .world_as::<Grid>()
+            .expect("a grid experiment")
+            .training(experiment.spec(), cell);
         (0..runs)
             .into_par_iter()
             .map(
@@ -303,7 +307,7 @@ fn sequential(
                     (1, 0),
                     &sup_all[range.clone()],
                     &base_all[range],
-                    (Metric::EConv, tau),
+                    (Metric::E_CONV, tau),
                     &cfg,
                     None,
                 );
@@ -405,7 +409,7 @@ fn main() {
                     };
                     let s = summarise(sup, tau, &cfg, "cell=1;metric=e_conv");
                     let b = summarise(base, tau, &cfg, "cell=0;metric=e_conv");
-                    let c = compare((1, 0), sup, base, (Metric::EConv, tau), &cfg, None);
+                    let c = compare((1, 0), sup, base, (Metric::E_CONV, tau), &cfg, None);
                     let (hits, _, verdict) = aa_check(base, 1_000, &cfg, "cell=0;metric=e_conv");
                     let mut out = Vec::new();
                     for (k, (m, t)) in [(&s, &ts), (&b, &tb)].into_iter().enumerate() {

@@ -14,6 +14,7 @@ use rayon::prelude::*;
 use srl::spec::{Section, Spec};
 use srl::sweep::Experiment;
 use srl::train::Streams;
+use srl::world::grid::Grid;
 
 const SPEC: &str = "task = \"gridworld\"\nseed = 20261215\nreplicates = 1\nepisodes = 150\n\
 [sweep]\nsupervisor_fraction = [0.0, 1.0]\nwaypoints = [\"paper\"]\n";
@@ -55,7 +56,10 @@ fn main() {
     println!("| --- | --- | --- | --- |");
     for streams in [Streams::PerRun, Streams::PerEpisode] {
         let train = |cell| {
-            let mut t = experiment.grid_training(cell).expect("a grid cell");
+            let mut t = experiment
+                .world_as::<Grid>()
+                .expect("a grid experiment")
+                .training(experiment.spec(), cell);
             t.streams = streams;
             t
         };

@@ -82,7 +82,7 @@ fn estimates(c: &mut Criterion) {
             bench.iter(|| black_box(summarise(&a, 150.0, &cfg, "cell=0;metric=e_conv")))
         });
         group.bench_function(format!("comparison,n={n},B=10000"), |bench| {
-            bench.iter(|| black_box(compare((1, 0), &a, &b, (Metric::EConv, 150.0), &cfg, None)))
+            bench.iter(|| black_box(compare((1, 0), &a, &b, (Metric::E_CONV, 150.0), &cfg, None)))
         });
     }
     group.finish();

@@ -86,6 +86,29 @@ pub fn utc_timestamp(t: SystemTime) -> String {
     )
 }
 
+/// A number for prose: integers without decimals, others with `decimals`.
+pub fn prose(v: f64, decimals: usize) -> String {
+    if v == f64::INFINITY {
+        "∞".into()
+    } else if v == f64::NEG_INFINITY {
+        "−∞".into()
+    } else if !v.is_finite() {
+        "—".into()
+    } else if v == v.round() && v.abs() < 1e12 {
+        format!("{}", v as i64)
+    } else {
+        format!("{v:.decimals$}")
+    }
+}
+
+/// The text with its first letter in upper case.
+pub fn capitalise(text: &str) -> String {
+    let mut chars = text.chars();
+    chars
+        .next()
+        .map_or(String::new(), |c| c.to_uppercase().chain(chars).collect())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

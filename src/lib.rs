@@ -57,6 +57,8 @@
 #![warn(missing_docs)]
 
 pub mod agent;
+pub mod chart;
+pub mod cli;
 pub mod control;
 pub mod env;
 pub mod error;
@@ -71,3 +73,4 @@ pub mod stats;
 pub mod supervisor;
 pub mod sweep;
 pub mod train;
+pub mod world;

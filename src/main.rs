@@ -1,8 +1,5 @@
-//! `srl-sweep`: parse, dispatch, print the error, choose the exit code
-//! (0 ok, 1 a run or an I/O operation failed, 2 bad input or usage, 130 interrupted).
+//! `srl-sweep`: the command line of the `srl` library, over the built-in worlds.
 
-mod cli;
-
-fn main() {
-    std::process::exit(cli::main_with(std::env::args().collect()));
+fn main() -> std::process::ExitCode {
+    srl::cli::main(std::env::args_os(), &srl::world::Worlds::builtin())
 }

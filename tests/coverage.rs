@@ -199,7 +199,7 @@ fn comparison_intervals_cover_95_percent() {
             (1, 0),
             &sup,
             &base,
-            (Metric::EConv, budget),
+            (Metric::E_CONV, budget),
             &bootstrap(1_000 + u64::from(d)),
             None,
         );
@@ -230,7 +230,7 @@ fn sequential_replication_keeps_the_coverage() {
                 (1, 0),
                 &sup[..n as usize],
                 &base[..n as usize],
-                (Metric::EConv, budget),
+                (Metric::E_CONV, budget),
                 &cfg,
                 None,
             );

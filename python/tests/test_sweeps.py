@@ -27,7 +27,7 @@ def test_a_sweep_from_a_dict_runs_and_loads(tmp_path):
     assert set(r.runs["waypoints"]) == {"none", "paper"}  # a baseline is `none`, never empty
     assert str(r.runs["e_conv"].dtype) == "Int64" and str(r.runs["seed"].dtype) == "UInt64"
     assert str(r.summary["km_median"].dtype) == "float64"
-    assert r.report["report_version"] == 2
+    assert r.report["report_version"] == 3
     # The same sweep through the command line gives the same runs.csv, byte for byte.
     spec = tmp_path / "py-smoke.toml"
     spec.write_text(srl._spec.to_toml(SMOKE))

@@ -81,6 +81,8 @@ pub struct Choice<L: Lanes> {
     pub action: L::U,
     /// Lanes where the advised action is to be taken instead (the caller knows it).
     pub follow: L::M,
+    /// The greedy action with ties broken by lowest index (what an evaluation would take).
+    pub first: L::U,
 }
 
 impl<L: Lanes> Choice<L> {
@@ -174,10 +176,12 @@ pub fn choose<L: Lanes, const A: usize>(
     // At width 1 most steps are greedy without a tie: then nothing more is drawn, and the
     // action is the first maximum. (Across lanes the test would mispredict every other tick,
     // and drawing nowhere changes nothing.)
+    let first = first_of::<L, A>(&hits);
     if L::WIDTH == 1 && !second.any() {
         return Choice {
-            action: first_of::<L, A>(&hits),
+            action: first,
             follow,
+            first,
         };
     }
     let range = L::U::select(exploring, L::U::splat(A as u64), ties);
@@ -195,6 +199,7 @@ pub fn choose<L: Lanes, const A: usize>(
     Choice {
         action: L::U::select(random, drawn, kth),
         follow,
+        first,
     }
 }
 

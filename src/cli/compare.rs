@@ -3,10 +3,11 @@
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use srl::error::{Error, Result};
-use srl::files::write_atomic;
-use srl::report::{self, between};
-use srl::sweep::SweepDir;
+use crate::error::{Error, Result};
+use crate::files::write_atomic;
+use crate::report::{self, between};
+use crate::sweep::SweepDir;
+use crate::world::Worlds;
 
 /// Arguments of `srl-sweep compare`.
 #[derive(Debug, clap::Args)]
@@ -21,8 +22,8 @@ pub struct CompareArgs {
 }
 
 /// `srl-sweep compare`.
-pub fn compare(args: &CompareArgs) -> Result<()> {
-    let load = |path: &Path| -> Result<(report::ReportInputs, srl::sweep::lock::Lock)> {
+pub fn compare(args: &CompareArgs, worlds: &Worlds) -> Result<()> {
+    let load = |path: &Path| -> Result<(report::ReportInputs, crate::sweep::lock::Lock)> {
         let dir = SweepDir::new(path);
         if !dir.spec_path().exists() {
             return Err(Error::Input(format!(
@@ -31,7 +32,7 @@ pub fn compare(args: &CompareArgs) -> Result<()> {
             )));
         }
         let lock = dir.lock_shared(Duration::ZERO)?;
-        Ok((report::load(&dir)?, lock))
+        Ok((report::load(&dir, worlds)?, lock))
     };
     let (a, _lock_a) = load(&args.a)?;
     let (b, _lock_b) = load(&args.b)?;

@@ -1,8 +1,8 @@
 //! `srl-sweep completions SHELL` and `srl-sweep man`: shell completions and a man page,
 //! generated from the same command-line definition the program parses.
 
+use crate::error::{Error, Result};
 use clap::CommandFactory;
-use srl::error::{Error, Result};
 
 use super::Cli;
 

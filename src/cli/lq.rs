@@ -3,10 +3,10 @@
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
-use srl::control::LqDesign;
-use srl::env::cartpole::CartPoleParams;
-use srl::error::Result;
-use srl::spec::Section;
+use crate::control::LqDesign;
+use crate::env::cartpole::CartPoleParams;
+use crate::error::Result;
+use crate::spec::Section;
 
 /// Arguments of `srl-sweep lq`.
 #[derive(Debug, clap::Args)]
@@ -21,7 +21,12 @@ pub struct LqArgs {
 
 /// `srl-sweep lq`.
 pub fn lq(args: &LqArgs) -> Result<()> {
-    let spec = super::load_spec(args.spec.as_deref(), &Section::CONTROL, &[])?;
+    let spec = super::load_spec(
+        args.spec.as_deref(),
+        &Section::CONTROL,
+        &[],
+        &crate::world::Worlds::builtin(),
+    )?;
     let d = spec.lq_design()?;
     let rows = |m: &nalgebra::Matrix4<f64>| -> Vec<Vec<f64>> {
         (0..4)

@@ -3,9 +3,10 @@
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use srl::error::{Error, Result};
-use srl::sweep::SweepDir;
-use srl::sweep::merge as shard;
+use crate::error::{Error, Result};
+use crate::sweep::SweepDir;
+use crate::sweep::merge as shard;
+use crate::world::Worlds;
 
 use super::signal::Signals;
 
@@ -21,15 +22,16 @@ pub struct MergeArgs {
     /// Write runs.csv, curves.csv and manifest.json only; `srl-sweep report DIR` later.
     #[arg(long)]
     pub no_report: bool,
+    /// How the report looks.
     #[command(flatten)]
     pub look: super::report::LookArgs,
 }
 
 /// `srl-sweep merge`.
-pub fn merge(args: &MergeArgs) -> Result<()> {
+pub fn merge(args: &MergeArgs, worlds: &Worlds) -> Result<()> {
     let signals = Signals::install();
     let dir = SweepDir::new(&args.dir);
-    let experiment = dir.recorded_experiment()?;
+    let experiment = dir.recorded_experiment(worlds)?;
     let started = Instant::now();
     shard::wait_for_shards(&dir, &experiment, Duration::from_secs(args.wait))?;
     // Shards release the directory's shared lock as they exit.
@@ -46,7 +48,7 @@ pub fn merge(args: &MergeArgs) -> Result<()> {
             if args.no_report {
                 return Ok(());
             }
-            super::report::write_report(&dir, false, None, &args.look.options(), &signals)
+            super::report::write_report(&dir, false, None, &args.look.options(), &signals, worlds)
         }
         Err(shard::Unfinished(status)) => Err(Error::Input(format!(
             "{}: not every shard is complete; nothing was merged\n{}",

@@ -1,6 +1,6 @@
-//! The `srl-sweep` command line: one file per command. This is the only part of the program
-//! that prints, draws progress or installs signal handlers; everything it runs is the `srl`
-//! library's.
+//! The `srl-sweep` command line: one file per command, mapping arguments to library calls and
+//! their results and events to text. This is the only part of the library that prints, draws
+//! progress or installs signal handlers.
 
 pub mod compare;
 pub mod docs;
@@ -19,9 +19,11 @@ pub mod validate;
 use std::io::Write;
 use std::path::Path;
 
-use clap::{Parser, Subcommand};
-use srl::error::{Error, Result};
-use srl::spec::{Override, Section, Spec};
+use clap::{CommandFactory, Parser, Subcommand};
+
+use crate::error::{Error, Result};
+use crate::spec::{Override, Section, Spec};
+use crate::world::Worlds;
 
 /// srl: how much does a supervisor speed up Q-learning?
 #[derive(Debug, Parser)]
@@ -66,9 +68,22 @@ pub enum Command {
     Man,
 }
 
-/// Parses `args` (the program name first), runs the command, prints any error and returns the
-/// exit code: the whole program, for `main` and for the Python package's `python -m srl`.
-pub fn main_with(args: Vec<String>) -> i32 {
+/// The whole program over `worlds`, for `main` (and for a program that registers a world
+/// beside the built-in ones, as `examples/chain_walk.rs` does): parses the arguments (the
+/// program name first), runs the command, prints any error and gives the exit code.
+pub fn main(
+    args: impl IntoIterator<Item = std::ffi::OsString>,
+    worlds: &Worlds,
+) -> std::process::ExitCode {
+    let args: Vec<String> = args
+        .into_iter()
+        .map(|a| a.to_string_lossy().into_owned())
+        .collect();
+    std::process::ExitCode::from(main_with(args, worlds))
+}
+
+/// [`main`], returning the exit code as a number (for the Python package's `python -m srl`).
+pub fn main_with(args: Vec<String>, worlds: &Worlds) -> u8 {
     let args = insert_default_subcommand(args);
     let cli = match Cli::try_parse_from(&args) {
         Ok(cli) => cli,
@@ -77,17 +92,21 @@ pub fn main_with(args: Vec<String>) -> i32 {
             return if e.use_stderr() { 2 } else { 0 };
         }
     };
+    if let Err(e) = check_isa_variable() {
+        eprintln!("error: {e}");
+        return e.exit_code() as u8;
+    }
     let result = match cli.command {
-        Command::Run(args) => run::run(&args),
-        Command::Validate(args) => validate::validate(&args),
-        Command::Merge(args) => merge::merge(&args),
-        Command::Status(args) => status::status(&args),
-        Command::Slurm(args) => slurm::slurm(&args),
-        Command::Report(args) => report::report(&args),
-        Command::Compare(args) => compare::compare(&args),
+        Command::Run(args) => run::run(&args, worlds),
+        Command::Validate(args) => validate::validate(&args, worlds),
+        Command::Merge(args) => merge::merge(&args, worlds),
+        Command::Status(args) => status::status(&args, worlds),
+        Command::Slurm(args) => slurm::slurm(&args, worlds),
+        Command::Report(args) => report::report(&args, worlds),
+        Command::Compare(args) => compare::compare(&args, worlds),
         Command::Lq(args) => lq::lq(&args),
         Command::Rollout(args) => rollout::rollout(&args),
-        Command::Train(args) => train::train(&args),
+        Command::Train(args) => train::train(&args, worlds),
         Command::Completions(args) => docs::completions(&args),
         Command::Man => docs::man(),
     };
@@ -97,33 +116,37 @@ pub fn main_with(args: Vec<String>) -> i32 {
         Err(Error::Io { source, .. }) if source.kind() == std::io::ErrorKind::BrokenPipe => 0,
         Err(e) => {
             eprintln!("error: {e}");
-            e.exit_code()
+            e.exit_code() as u8
         }
     }
 }
 
+/// `SRL_ISA` may only name an instruction set srl offers (`baseline`): a misspelt value would
+/// silently run the fastest.
+fn check_isa_variable() -> Result<()> {
+    match std::env::var(crate::lanes::ISA_VARIABLE) {
+        Ok(v) if !v.eq_ignore_ascii_case("baseline") => Err(Error::Input(format!(
+            "{}={v:?}: the only instruction set it can name is \"baseline\" (unset it to use the fastest there is)",
+            crate::lanes::ISA_VARIABLE
+        ))),
+        _ => Ok(()),
+    }
+}
+
+/// The names of the subcommands, as clap knows them (and `help`).
+pub fn subcommand_names() -> Vec<String> {
+    Cli::command()
+        .get_subcommands()
+        .map(|c| c.get_name().to_string())
+        .chain(["help".to_string()])
+        .collect()
+}
+
 /// `srl-sweep SPEC.toml ...` means `srl-sweep run SPEC.toml ...`.
 pub fn insert_default_subcommand(mut args: Vec<String>) -> Vec<String> {
-    const COMMANDS: [&str; 15] = [
-        "run",
-        "validate",
-        "merge",
-        "status",
-        "slurm",
-        "report",
-        "compare",
-        "lq",
-        "rollout",
-        "train",
-        "completions",
-        "man",
-        "help",
-        "-h",
-        "-V",
-    ];
     if let Some(first) = args.get(1) {
         let is_flag = first.starts_with('-');
-        if !is_flag && !COMMANDS.contains(&first.as_str()) {
+        if !is_flag && !subcommand_names().contains(first) {
             args.insert(1, "run".into());
         }
     }
@@ -155,11 +178,25 @@ pub fn resolve_jobs(requested: Option<usize>) -> Result<usize> {
     Ok(std::thread::available_parallelism().map_or(1, |n| n.get()))
 }
 
-/// Reads a sweep spec: every section, `task` required, `--set` overrides applied.
-pub fn load_sweep_spec(path: &Path, overrides: &[Override]) -> Result<Spec> {
-    let spec = Spec::from_file(path, &Section::ALL, overrides)?;
+/// Reads a sweep spec of a task of one of `worlds`: every section, `task` required, `--set`
+/// overrides applied.
+pub fn load_sweep_spec(path: &Path, overrides: &[Override], worlds: &Worlds) -> Result<Spec> {
+    Ok(read_sweep_spec(path, overrides, worlds)?.0)
+}
+
+/// [`load_sweep_spec`], and the spec as run (its text with the overrides applied, recorded as
+/// the directory's `spec.toml`): the file is read once.
+pub fn read_sweep_spec(
+    path: &Path,
+    overrides: &[Override],
+    worlds: &Worlds,
+) -> Result<(Spec, String)> {
+    let text = Spec::read_text(path)?;
+    let spec = Spec::parse_with(&text, path, &Section::ALL, overrides, &worlds.spec_worlds())?;
     spec.require_task()?;
-    Ok(spec)
+    let as_run = crate::spec::document::apply_overrides(&text, overrides)
+        .map_err(|e| Error::Input(format!("{}: {e}", path.display())))?;
+    Ok((spec, as_run))
 }
 
 /// Reads only `sections` of an optional spec (defaults without one).
@@ -167,9 +204,11 @@ pub fn load_spec(
     path: Option<&Path>,
     sections: &[Section],
     overrides: &[Override],
+    worlds: &Worlds,
 ) -> Result<Spec> {
+    let spec_worlds = worlds.spec_worlds();
     Ok(match path {
-        Some(p) => Spec::from_file(p, sections, overrides)?,
-        None => Spec::parse("", Path::new("srl"), sections, overrides)?,
+        Some(p) => Spec::from_file_with(p, sections, overrides, &spec_worlds)?,
+        None => Spec::parse_with("", Path::new("srl"), sections, overrides, &spec_worlds)?,
     })
 }

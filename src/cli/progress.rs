@@ -4,7 +4,7 @@ use std::io::IsTerminal;
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
-use srl::sweep::Progress;
+use crate::sweep::Progress;
 
 /// Draws the progress of `total` runs.
 pub struct ProgressDisplay {

@@ -3,9 +3,10 @@
 use std::path::PathBuf;
 use std::time::Duration;
 
-use srl::error::{Error, Result};
-use srl::report::{self, ReportModel, ReportOptions};
-use srl::sweep::SweepDir;
+use crate::error::{Error, Result};
+use crate::report::{self, ReportModel, ReportOptions};
+use crate::sweep::SweepDir;
+use crate::world::Worlds;
 
 use super::signal::Signals;
 
@@ -17,6 +18,7 @@ pub struct ReportArgs {
     /// Worker threads (default: SLURM_CPUS_PER_TASK if set, else the available cores).
     #[arg(long)]
     pub jobs: Option<usize>,
+    /// How the report looks.
     #[command(flatten)]
     pub look: LookArgs,
 }
@@ -47,7 +49,7 @@ impl LookArgs {
 pub const DRAFT_RESAMPLES: u32 = 1_000;
 
 /// `srl-sweep report`.
-pub fn report(args: &ReportArgs) -> Result<()> {
+pub fn report(args: &ReportArgs, worlds: &Worlds) -> Result<()> {
     let signals = Signals::install();
     let dir = SweepDir::new(&args.dir);
     if !dir.spec_path().exists() {
@@ -57,7 +59,14 @@ pub fn report(args: &ReportArgs) -> Result<()> {
         )));
     }
     let _lock = dir.lock_exclusive(Duration::ZERO)?;
-    write_report(&dir, false, args.jobs, &args.look.options(), &signals)
+    write_report(
+        &dir,
+        false,
+        args.jobs,
+        &args.look.options(),
+        &signals,
+        worlds,
+    )
 }
 
 /// Writes the report of `dir` and says where it is (unless `quiet`); the caller holds the
@@ -69,6 +78,7 @@ pub fn write_report(
     jobs: Option<usize>,
     options: &ReportOptions,
     signals: &Signals,
+    worlds: &Worlds,
 ) -> Result<()> {
     signals.reporting();
     let started = std::time::Instant::now();
@@ -78,7 +88,7 @@ pub fn write_report(
         .build()
         .map_err(|e| Error::Failed(format!("starting {jobs} worker threads: {e}")))?;
     pool.install(|| {
-        let inputs = report::load(dir)?;
+        let inputs = report::load(dir, worlds)?;
         if !quiet {
             let resamples = options
                 .draft_resamples
@@ -94,7 +104,7 @@ pub fn write_report(
             &inputs.experiment,
             &inputs.runs,
             &inputs.curves,
-            &inputs.impulse,
+            &inputs.trace,
             options,
             &signals.flags.stop,
         )

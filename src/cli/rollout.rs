@@ -3,13 +3,13 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
+use crate::control::recovery::FALL_DEG;
+use crate::control::{LqController, LqVariant, RecoveryTracker, simulate};
+use crate::env::cartpole::{CartPoleState, wrap_angle};
+use crate::error::{Error, Result};
+use crate::files::write_atomic;
+use crate::spec::Section;
 use clap::ValueEnum;
-use srl::control::recovery::FALL_DEG;
-use srl::control::{LqController, LqVariant, RecoveryTracker, simulate};
-use srl::env::cartpole::{CartPoleState, wrap_angle};
-use srl::error::{Error, Result};
-use srl::files::write_atomic;
-use srl::spec::Section;
 
 /// Controllers for `rollout`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -117,7 +117,12 @@ fn fmt_force(f: f64) -> String {
 
 /// `srl-sweep rollout`.
 pub fn rollout(args: &RolloutArgs) -> Result<()> {
-    let spec = super::load_spec(args.spec.as_deref(), &Section::CONTROL, &[])?;
+    let spec = super::load_spec(
+        args.spec.as_deref(),
+        &Section::CONTROL,
+        &[],
+        &crate::world::Worlds::builtin(),
+    )?;
     let params = spec.cartpole.params;
     let init = parse_init(&args.init)?;
     let forces = match (args.controller, &args.forces) {

@@ -6,7 +6,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Instant;
 
-use srl::sweep::StopFlags;
+use crate::sweep::StopFlags;
 
 /// Runs in flight that would take longer than this are abandoned on the first signal rather
 /// than finished (SLURM kills 30 s after its SIGTERM).

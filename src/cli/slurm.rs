@@ -10,12 +10,12 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+use crate::error::{Error, Result};
+use crate::files::{write_atomic, write_new};
+use crate::spec::canonical;
+use crate::sweep::{Experiment, SweepDir};
+use crate::world::Worlds;
 use serde::{Deserialize, Serialize};
-use srl::error::{Error, Result};
-use srl::files::{write_atomic, write_new};
-use srl::spec::canonical;
-use srl::spec::document::apply_overrides;
-use srl::sweep::{Experiment, SweepDir};
 
 /// SLURM's default `MaxArraySize`: task ids 0–1000.
 pub const DEFAULT_MAX_ARRAY_SIZE: u64 = 1001;
@@ -293,10 +293,10 @@ fn sbatch(args: &[String]) -> Result<String> {
 }
 
 /// `srl-sweep slurm`.
-pub fn slurm(args: &SlurmArgs) -> Result<()> {
+pub fn slurm(args: &SlurmArgs, worlds: &Worlds) -> Result<()> {
     let overrides = super::run::overrides(&args.set)?;
-    let spec = super::load_sweep_spec(&args.spec, &overrides)?;
-    let experiment = Experiment::new(spec)?;
+    let (spec, text) = super::read_sweep_spec(&args.spec, &overrides, worlds)?;
+    let experiment = Experiment::new_in(spec, worlds)?;
     if let Some(seq) = &experiment.spec().sequential {
         return Err(Error::Input(format!(
             "{}: sequential replication (sweep.target_halfwidth on {}) plans each batch from every run before it, which a job array of shards does not have; run it with `srl-sweep run` in one job",
@@ -322,11 +322,7 @@ pub fn slurm(args: &SlurmArgs) -> Result<()> {
         SweepDir::for_spec(experiment.spec(), args.out.as_deref()).root(),
     )?);
     dir.create()?;
-    dir.check_recorded(experiment.spec())?;
-    let text = std::fs::read_to_string(&args.spec)
-        .map_err(|e| Error::io(format!("reading {}", args.spec.display()), e))?;
-    let text = apply_overrides(&text, &overrides)
-        .map_err(|e| Error::Input(format!("{}: {e}", args.spec.display())))?;
+    dir.check_recorded(experiment.spec(), worlds)?;
     if write_new(&dir.spec_path(), text.as_bytes())? {
         dir.own("spec.toml")?;
     }

@@ -4,10 +4,11 @@
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
-use srl::error::Result;
-use srl::format::utc_timestamp;
-use srl::sweep::SweepDir;
-use srl::sweep::merge::{self as shard, SweepStatus};
+use crate::error::Result;
+use crate::format::utc_timestamp;
+use crate::sweep::SweepDir;
+use crate::sweep::merge::{self as shard, SweepStatus};
+use crate::world::Worlds;
 
 use super::slurm::SlurmConfig;
 
@@ -23,9 +24,9 @@ pub struct StatusArgs {
 }
 
 /// `srl-sweep status`.
-pub fn status(args: &StatusArgs) -> Result<()> {
+pub fn status(args: &StatusArgs, worlds: &Worlds) -> Result<()> {
     let dir = SweepDir::new(&args.dir);
-    let experiment = dir.recorded_experiment()?;
+    let experiment = dir.recorded_experiment(worlds)?;
     let n = args
         .shards
         .or_else(|| SlurmConfig::read(&dir).map(|c| c.shards));

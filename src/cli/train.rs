@@ -5,11 +5,11 @@
 use std::io::Write;
 use std::path::PathBuf;
 
-use srl::error::{Error, Result};
-use srl::named::Named;
-use srl::spec::document::toml_string;
-use srl::spec::{Axes, Override, Section};
-use srl::sweep::{Episode, Experiment};
+use crate::error::{Error, Result};
+use crate::spec::document::toml_string;
+use crate::spec::{Axes, Override, Section};
+use crate::sweep::Experiment;
+use crate::world::Worlds;
 
 /// Arguments of `train`.
 #[derive(Debug, clap::Args)]
@@ -97,11 +97,16 @@ impl TrainArgs {
 }
 
 /// `srl-sweep train`.
-pub fn train(args: &TrainArgs) -> Result<()> {
-    let mut spec = super::load_spec(args.spec.as_deref(), &Section::TRAINING, &args.overrides()?)?;
+pub fn train(args: &TrainArgs, worlds: &Worlds) -> Result<()> {
+    let mut spec = super::load_spec(
+        args.spec.as_deref(),
+        &Section::TRAINING,
+        &args.overrides()?,
+        worlds,
+    )?;
     // One run of the [agent] values: the axes are not read.
     spec.axes = Axes::default();
-    let experiment = Experiment::new(spec)?;
+    let experiment = Experiment::new_in(spec, worlds)?;
     let cell = experiment
         .cells()
         .last()
@@ -119,72 +124,18 @@ pub fn train(args: &TrainArgs) -> Result<()> {
     );
     let mut out = std::io::BufWriter::new(std::io::stdout().lock());
     let io = |e| Error::io("writing to stdout", e);
-    let grid = experiment.grid_training(&cell).is_some();
-    if grid {
-        writeln!(out, "episode,steps,return,eval_length").map_err(io)?;
-    } else {
-        writeln!(
-            out,
-            "episode,steps,return,steps_upright,longest_upright,eval_score"
-        )
-        .map_err(io)?;
-    }
+    let world = experiment.world();
+    writeln!(out, "{}", world.episode_columns().join(",")).map_err(io)?;
     let mut failed = Ok(());
-    let replay = experiment.replay(&cell, args.replicate, |episode| {
-        if failed.is_err() {
-            return;
+    let replay = experiment.replay(&cell, args.replicate, |row| {
+        if failed.is_ok() {
+            failed = writeln!(out, "{}", row.join(","));
         }
-        failed = match episode {
-            Episode::Grid(e) => {
-                let eval = e.eval_length.map_or(String::new(), |n| n.to_string());
-                writeln!(
-                    out,
-                    "{},{},{},{}",
-                    e.episode, e.steps, e.episode_return, eval
-                )
-            }
-            Episode::CartPole(e) => {
-                let t = &e.training;
-                let score = e
-                    .evaluation
-                    .map_or(String::new(), |v| format!("{:?}", v.score()));
-                writeln!(
-                    out,
-                    "{},{},{},{},{},{score}",
-                    e.episode, t.steps, t.episode_return, t.steps_upright, t.longest_upright
-                )
-            }
-        };
     });
     failed.map_err(io)?;
     out.flush().map_err(io)?;
-    let r = &replay.record;
-    let show = |v: Option<u32>| v.map_or("censored".to_string(), |n| n.to_string());
-    if let Some(training) = experiment.grid_training(&cell) {
-        eprintln!("# optimal_length: {}", training.world.optimal_length());
-        eprintln!("# e_find: {}", show(r.e_find));
-        eprintln!("# e_conv: {}", show(r.e_conv));
-        eprintln!("# total_steps: {}", r.total_steps);
-    } else if let Some(c) = &r.cartpole {
-        let never = |v: Option<u32>| v.map_or("never".to_string(), |n| n.to_string());
-        eprintln!("# e_find: {}", show(r.e_find));
-        eprintln!("# e_conv: {}", show(r.e_conv));
-        eprintln!("# auc: {}", c.auc);
-        eprintln!("# final_score: {}", c.final_score);
-        eprintln!("# total_steps: {}", r.total_steps);
-        eprintln!("# balance_steps: {}", c.balance_steps);
-        eprintln!("# impulse_failed: {}", c.impulse_failed);
-        eprintln!("# catch_steps: {}", never(c.catch_steps));
-        eprintln!("# recovery_2deg: {}", never(c.recovery_2deg));
-        eprintln!("# recovery_5deg: {}", never(c.recovery_5deg));
-        eprintln!("# tolerance_pos: {}", c.tolerance_pos);
-        eprintln!("# tolerance_neg: {}", c.tolerance_neg);
-        eprintln!("# swingup_steps_upright: {}", c.swingup_steps_upright);
-        eprintln!(
-            "# entry_lq_command: {}",
-            c.entry_lq_command
-                .map_or("never in U".to_string(), |u| u.to_string())
-        );
+    for (name, value) in world.summary(&replay.record) {
+        eprintln!("# {name}: {value}");
     }
     Ok(())
 }

@@ -3,9 +3,10 @@
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
-use srl::error::Result;
-use srl::named::Named;
-use srl::sweep::Experiment;
+use crate::error::Result;
+use crate::named::Named;
+use crate::sweep::Experiment;
+use crate::world::Worlds;
 
 /// Arguments of `srl-sweep validate`.
 #[derive(Debug, clap::Args)]
@@ -84,7 +85,7 @@ fn json(args: &ValidateArgs, experiment: &Experiment) -> Result<()> {
         "name": spec.name,
         "task": spec.task.name(),
         "master_seed": spec.seed.to_string(),
-        "spec_hash": srl::spec::canonical::hash(spec),
+        "spec_hash": crate::spec::canonical::hash(spec),
         "replicates": spec.replicates,
         "episodes": spec.episodes,
         "runs": runs,
@@ -104,9 +105,12 @@ fn json(args: &ValidateArgs, experiment: &Experiment) -> Result<()> {
 }
 
 /// `srl-sweep validate`.
-pub fn validate(args: &ValidateArgs) -> Result<()> {
+pub fn validate(args: &ValidateArgs, worlds: &Worlds) -> Result<()> {
     let overrides = super::run::overrides(&args.set)?;
-    let experiment = Experiment::new(super::load_sweep_spec(&args.spec, &overrides)?)?;
+    let experiment = Experiment::new_in(
+        super::load_sweep_spec(&args.spec, &overrides, worlds)?,
+        worlds,
+    )?;
     if args.json {
         return json(args, &experiment);
     }
@@ -122,7 +126,7 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
         experiment.n_runs(),
         spec.episodes,
         spec.seed,
-        srl::spec::canonical::hash(spec)
+        crate::spec::canonical::hash(spec)
     );
     if let Some(seq) = &spec.sequential {
         let _ = writeln!(

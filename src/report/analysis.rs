@@ -10,8 +10,6 @@ use rand::RngExt;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use crate::named::Named;
-
 use crate::seed::{mix, stable_key};
 use crate::stats::bootstrap::{
     BootstrapConfig, acceleration, bca_interval, expanded_confidence, percentile_interval,
@@ -153,6 +151,45 @@ pub struct Analysis {
     pub value_comparisons: Vec<ValueComparison>,
     /// The A/A check, when there is a baseline with at least 4 runs.
     pub aa: Option<AaCheck>,
+}
+
+impl Analysis {
+    /// The position of `metric` among the metrics.
+    ///
+    /// # Panics
+    /// If it is not one of them.
+    pub fn metric_index(&self, metric: Metric) -> usize {
+        self.metric_index_named(metric.name())
+    }
+
+    /// The position of the metric called `name`.
+    ///
+    /// # Panics
+    /// If there is none.
+    pub fn metric_index_named(&self, name: &str) -> usize {
+        self.metrics
+            .iter()
+            .position(|m| m.name() == name)
+            .unwrap_or_else(|| panic!("the report has a metric {name}"))
+    }
+
+    /// The position of `measure` among the measures.
+    ///
+    /// # Panics
+    /// If it is not one of them.
+    pub fn measure_index(&self, measure: Measure) -> usize {
+        self.measures
+            .iter()
+            .position(|&m| m == measure)
+            .unwrap_or_else(|| panic!("the report has a measure {}", measure.name()))
+    }
+
+    /// The positions of the metrics whose Kaplan–Meier curves and distributions are drawn.
+    pub fn with_figures(&self) -> Vec<usize> {
+        (0..self.metrics.len())
+            .filter(|&m| self.metrics[m].has_figures())
+            .collect()
+    }
 }
 
 /// The bootstrap settings of `spec`'s `[report]` table.
@@ -758,9 +795,8 @@ pub fn time_to_event(
     stop: &AtomicBool,
 ) -> Option<TimeToEventAnalysis> {
     let stopped = || stop.load(Ordering::Relaxed);
-    let task = experiment.spec().task;
     let cells = experiment.cells();
-    let metrics = Metric::for_task(task);
+    let metrics = Metric::of(experiment);
     let horizons: Vec<f64> = metrics.iter().map(|m| m.horizon(experiment)).collect();
     let observations: Vec<Vec<Vec<TimeToEvent>>> = cells
         .iter()
@@ -892,7 +928,6 @@ pub fn analyse(
     stop: &AtomicBool,
 ) -> Option<Analysis> {
     let stopped = || stop.load(Ordering::Relaxed);
-    let task = experiment.spec().task;
     let cells = experiment.cells();
     let TimeToEventAnalysis {
         metrics,
@@ -903,7 +938,7 @@ pub fn analyse(
     } = time_to_event(experiment, runs, cfg, Some(&PowerSearch::default()), stop)?;
     let mut comparisons = comparisons;
 
-    let measures = Measure::for_task(task);
+    let measures = Measure::of(experiment);
     let values: Vec<Vec<Vec<Option<f64>>>> = cells
         .iter()
         .map(|c| {

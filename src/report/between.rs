@@ -22,8 +22,8 @@ use super::ReportInputs;
 use super::analysis::{
     Comparison, MetricSummary, bootstrap_config, cell_observations, compare, summarise,
 };
+use super::figures::axis_text;
 use super::metric::Metric;
-use super::model::axis_text;
 use super::tables::{caveat, p_value, triple};
 use super::text::{fmt_p, interval};
 
@@ -91,7 +91,7 @@ pub fn compare_sweeps(a: &ReportInputs, b: &ReportInputs) -> Result<SweepCompari
         let Some(ib) = kb.iter().position(|p| p == pa) else {
             continue;
         };
-        for metric in Metric::for_task(sa.task) {
+        for metric in Metric::of(&a.experiment) {
             let horizon = metric
                 .horizon(&a.experiment)
                 .min(metric.horizon(&b.experiment));

@@ -9,173 +9,139 @@ use crate::error::{Error, Result};
 use crate::named::Named;
 use crate::spec::{Axis, Task};
 use crate::sweep::outputs::runs_header;
-use crate::sweep::{CartPoleRecord, CurveMetric, Experiment, RunRecord};
+use crate::sweep::{Experiment, RunRecord};
+use crate::world::{TraceInfo, TraceRow, Value};
 
-/// One row of `runs.csv` as written (the columns of the task's axes and metrics).
-#[derive(Debug, Deserialize)]
-struct RunRow {
-    run_id: u64,
-    cell_id: usize,
-    task: String,
-    epsilon: String,
-    alpha: String,
-    gamma: String,
-    supervisor_fraction: String,
-    #[serde(default)]
-    advice_episodes: Option<String>,
-    #[serde(default)]
-    waypoints: Option<String>,
-    #[serde(default)]
-    boxes: Option<String>,
-    replicate: u32,
-    seed: u64,
-    episodes: u32,
+/// The problem with one row of `experiment`'s runs.csv, if any: its identity (run, cell,
+/// replicate, task, parameters, budget) against the spec's expansion, and its values against
+/// their ranges. `record` is the row read; `fields` the row's text by column name.
+fn check(
+    experiment: &Experiment,
+    record: &RunRecord,
+    task: &str,
     converged: u8,
-    e_conv: Option<u32>,
-    e_find: Option<u32>,
-    total_steps: u64,
-    #[serde(default)]
-    auc: Option<f64>,
-    #[serde(default)]
-    final_score: Option<f64>,
-    #[serde(default)]
-    balance_steps: Option<f64>,
-    #[serde(default)]
-    impulse_failed: Option<u8>,
-    #[serde(default)]
-    catch_steps: Option<u32>,
-    #[serde(default)]
-    recovery_2deg: Option<u32>,
-    #[serde(default)]
-    recovery_5deg: Option<u32>,
-    #[serde(default)]
-    tolerance_pos: Option<u32>,
-    #[serde(default)]
-    tolerance_neg: Option<u32>,
-    #[serde(default)]
-    swingup_steps_upright: Option<u32>,
-    #[serde(default)]
-    entry_lq_command: Option<f64>,
+    field: &dyn Fn(&str) -> Option<String>,
+) -> Option<String> {
+    let spec = experiment.spec();
+    if record.run_id >= experiment.id_space() {
+        return Some(format!(
+            "run_id: {} is outside this sweep's runs 0..{}",
+            record.run_id,
+            experiment.id_space()
+        ));
+    }
+    let (cell, replicate) = experiment.locate(record.run_id);
+    if record.cell_id != cell.id {
+        return Some(format!(
+            "cell_id: {}, but run {} belongs to cell {}",
+            record.cell_id, record.run_id, cell.id
+        ));
+    }
+    if record.replicate != replicate {
+        return Some(format!(
+            "replicate: {}, but run {} is replicate {replicate}",
+            record.replicate, record.run_id
+        ));
+    }
+    if task != spec.task.name() {
+        return Some(format!(
+            "task: {task:?}, the spec's is {:?}",
+            spec.task.name()
+        ));
+    }
+    for &axis in Axis::for_task(spec.task) {
+        let value = field(axis.name()).unwrap_or_default();
+        if value != cell.value_text(axis, spec.episodes) {
+            return Some(format!(
+                "{}: {value:?}, but cell {} has {:?}",
+                axis.name(),
+                cell.id,
+                cell.value_text(axis, spec.episodes)
+            ));
+        }
+    }
+    if record.episodes != spec.episodes {
+        return Some(format!(
+            "episodes: {}, the spec's budget is {}",
+            record.episodes, spec.episodes
+        ));
+    }
+    if converged != u8::from(record.e_conv.is_some()) {
+        return Some(format!(
+            "converged: {converged}, but e_conv is {}",
+            record
+                .e_conv
+                .map_or("empty (censored)".into(), |v| v.to_string())
+        ));
+    }
+    for (name, v) in [("e_conv", record.e_conv), ("e_find", record.e_find)] {
+        if let Some(v) = v
+            && (v == 0 || v > record.episodes)
+        {
+            return Some(format!(
+                "{name}: {v} is outside the budget 1..={}",
+                record.episodes
+            ));
+        }
+    }
+    // Every optimal evaluation from e_conv on is one: the first optimal one comes no later.
+    if spec.task == Task::GRIDWORLD {
+        match (record.e_find, record.e_conv) {
+            (Some(f), Some(c)) if f > c => {
+                return Some(format!("e_find: {f} is after e_conv {c}"));
+            }
+            (None, Some(c)) => {
+                return Some(format!("e_find: empty, but e_conv is {c}"));
+            }
+            _ => {}
+        }
+    }
+    None
 }
 
-impl RunRow {
-    /// The problem with this row of `experiment`'s runs.csv, if any.
-    fn check(&self, experiment: &Experiment) -> Option<String> {
-        let spec = experiment.spec();
-        if self.run_id >= experiment.id_space() {
-            return Some(format!(
-                "run_id: {} is outside this sweep's runs 0..{}",
-                self.run_id,
-                experiment.id_space()
-            ));
+/// Parses one row of runs.csv (its fields by column name) into a record of `experiment`'s
+/// world, or the column that does not parse.
+fn parse_row(
+    experiment: &Experiment,
+    field: &dyn Fn(&str) -> Option<String>,
+) -> std::result::Result<(RunRecord, String, u8), String> {
+    let get = |name: &str| field(name).ok_or_else(|| format!("{name}: missing"));
+    let int = |name: &str| -> std::result::Result<u64, String> {
+        let text = get(name)?;
+        text.parse::<u64>()
+            .map_err(|e| format!("{name}: {text:?}: {e}"))
+    };
+    let small = |name: &str| -> std::result::Result<u32, String> {
+        let v = int(name)?;
+        u32::try_from(v).map_err(|_| format!("{name}: {v} is out of range"))
+    };
+    let event = |name: &str| -> std::result::Result<Option<u32>, String> {
+        let text = get(name)?;
+        if text.is_empty() {
+            return Ok(None);
         }
-        let (cell, replicate) = experiment.locate(self.run_id);
-        if self.cell_id != cell.id {
-            return Some(format!(
-                "cell_id: {}, but run {} belongs to cell {}",
-                self.cell_id, self.run_id, cell.id
-            ));
-        }
-        if self.replicate != replicate {
-            return Some(format!(
-                "replicate: {}, but run {} is replicate {replicate}",
-                self.replicate, self.run_id
-            ));
-        }
-        if self.task != spec.task.name() {
-            return Some(format!(
-                "task: {:?}, the spec's is {:?}",
-                self.task,
-                spec.task.name()
-            ));
-        }
-        let empty = String::new();
-        for &axis in Axis::for_task(spec.task) {
-            let value = match axis {
-                Axis::Epsilon => &self.epsilon,
-                Axis::Alpha => &self.alpha,
-                Axis::Gamma => &self.gamma,
-                Axis::SupervisorFraction => &self.supervisor_fraction,
-                Axis::AdviceEpisodes => self.advice_episodes.as_ref().unwrap_or(&empty),
-                Axis::Waypoints => self.waypoints.as_ref().unwrap_or(&empty),
-                Axis::Boxes => self.boxes.as_ref().unwrap_or(&empty),
-            };
-            if *value != cell.value_text(axis, spec.episodes) {
-                return Some(format!(
-                    "{}: {value:?}, but cell {} has {:?}",
-                    axis.name(),
-                    cell.id,
-                    cell.value_text(axis, spec.episodes)
-                ));
-            }
-        }
-        if self.episodes != spec.episodes {
-            return Some(format!(
-                "episodes: {}, the spec's budget is {}",
-                self.episodes, spec.episodes
-            ));
-        }
-        if self.converged != u8::from(self.e_conv.is_some()) {
-            return Some(format!(
-                "converged: {}, but e_conv is {}",
-                self.converged,
-                self.e_conv
-                    .map_or("empty (censored)".into(), |v| v.to_string())
-            ));
-        }
-        for (name, v) in [("e_conv", self.e_conv), ("e_find", self.e_find)] {
-            if let Some(v) = v
-                && (v == 0 || v > self.episodes)
-            {
-                return Some(format!(
-                    "{name}: {v} is outside the budget 1..={}",
-                    self.episodes
-                ));
-            }
-        }
-        if spec.task == Task::Gridworld {
-            match (self.e_find, self.e_conv) {
-                (Some(f), Some(c)) if f > c => {
-                    return Some(format!("e_find: {f} is after e_conv {c}"));
-                }
-                (None, Some(c)) => {
-                    return Some(format!("e_find: empty, but e_conv is {c}"));
-                }
-                _ => {}
-            }
-        }
-        if spec.task.cartpole().is_some() != self.impulse_failed.is_some() {
-            return Some("impulse_failed: the cart-pole columns do not match the task".into());
-        }
-        None
+        text.parse::<u32>()
+            .map(Some)
+            .map_err(|e| format!("{name}: {text:?}: {e}"))
+    };
+    let mut values = Vec::with_capacity(experiment.columns().len());
+    for c in experiment.columns() {
+        let text = get(c.name)?;
+        values.push(Value::parse(c.kind, &text).map_err(|e| format!("{}: {e}", c.name))?);
     }
-
-    fn into_record(self) -> RunRecord {
-        let cartpole = self.impulse_failed.map(|failed| CartPoleRecord {
-            auc: self.auc.unwrap_or(f64::NAN),
-            final_score: self.final_score.unwrap_or(f64::NAN),
-            balance_steps: self.balance_steps.unwrap_or(f64::NAN),
-            impulse_failed: failed == 1,
-            catch_steps: self.catch_steps,
-            recovery_2deg: self.recovery_2deg,
-            recovery_5deg: self.recovery_5deg,
-            tolerance_pos: self.tolerance_pos.unwrap_or(0),
-            tolerance_neg: self.tolerance_neg.unwrap_or(0),
-            swingup_steps_upright: self.swingup_steps_upright.unwrap_or(0),
-            entry_lq_command: self.entry_lq_command,
-        });
-        RunRecord {
-            run_id: self.run_id,
-            cell_id: self.cell_id,
-            replicate: self.replicate,
-            seed: self.seed,
-            episodes: self.episodes,
-            e_conv: self.e_conv,
-            e_find: self.e_find,
-            total_steps: self.total_steps,
-            cartpole,
-        }
-    }
+    let converged = int("converged")?;
+    let record = RunRecord {
+        run_id: int("run_id")?,
+        cell_id: int("cell_id")? as usize,
+        replicate: small("replicate")?,
+        seed: int("seed")?,
+        episodes: small("episodes")?,
+        e_conv: event("e_conv")?,
+        e_find: event("e_find")?,
+        total_steps: int("total_steps")?,
+        values,
+    };
+    Ok((record, get("task")?, converged.min(255) as u8))
 }
 
 /// One row of `curves.csv`: a block of one cell's learning curve.
@@ -202,9 +168,9 @@ pub struct CurveRow {
 }
 
 impl CurveRow {
-    /// Whether this row is of `metric`.
-    pub fn is(&self, metric: CurveMetric) -> bool {
-        CurveMetric::parse(&self.metric) == Some(metric)
+    /// Whether this row is of the curve called `name`.
+    pub fn is(&self, name: &str) -> bool {
+        self.metric == name
     }
 }
 
@@ -278,20 +244,45 @@ pub fn read_runs(path: &Path, experiment: &Experiment) -> Result<Vec<RunRecord>>
     let mut seen = vec![0u64; n.div_ceil(64)];
     let mut records: Vec<RunRecord> = Vec::new();
     let present = |seen: &[u64], id: u64| seen[(id / 64) as usize] & (1 << (id % 64)) != 0;
-    each_csv_row::<RunRow>(path, &columns, |line, row| {
-        if let Some(problem) = row.check(experiment) {
+    let mut reader = csv::Reader::from_path(path)
+        .map_err(|e| Error::Input(format!("{shown}: cannot read: {e}")))?;
+    let header = reader
+        .headers()
+        .map_err(|e| Error::Input(format!("{shown}:1: {e}")))?
+        .clone();
+    if let Some(missing) = columns.iter().find(|c| !header.iter().any(|h| h == **c)) {
+        return Err(Error::Input(format!(
+            "{shown}:1: missing column `{missing}`"
+        )));
+    }
+    let position: std::collections::HashMap<&str, usize> =
+        header.iter().enumerate().map(|(i, h)| (h, i)).collect();
+    for row in reader.records() {
+        let row = row.map_err(|e| {
+            let line = e.position().map_or(1, |p| p.line());
+            Error::Input(format!("{shown}:{line}: {e}"))
+        })?;
+        let line = row.position().map_or(1, |p| p.line());
+        let field = |name: &str| {
+            position
+                .get(name)
+                .and_then(|&i| row.get(i))
+                .map(String::from)
+        };
+        let (record, task, converged) = parse_row(experiment, &field)
+            .map_err(|e| Error::Input(format!("{shown}:{line}: {e}")))?;
+        if let Some(problem) = check(experiment, &record, &task, converged, &field) {
             return Err(Error::Input(format!("{shown}:{line}: {problem}")));
         }
-        let id = row.run_id;
+        let id = record.run_id;
         if present(&seen, id) {
             return Err(Error::Input(format!(
                 "{shown}:{line}: run_id: run {id} appears twice"
             )));
         }
         seen[(id / 64) as usize] |= 1 << (id % 64);
-        records.push(row.into_record());
-        Ok(())
-    })?;
+        records.push(record);
+    }
     if !records.is_sorted_by_key(|r| r.run_id) {
         records.sort_unstable_by_key(|r| r.run_id);
     }
@@ -347,38 +338,53 @@ pub fn read_curves(path: &Path) -> Result<Vec<CurveRow>> {
     Ok(rows)
 }
 
-/// One row of `impulse.csv`: a cell's θ and x after the impulse at one step, over its runs.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-pub struct ImpulseRow {
-    /// Cell id.
-    pub cell_id: usize,
-    /// Step after the impulse.
-    pub step: u32,
-    /// Time (s).
-    pub t: f64,
-    /// Runs not failed by this step.
-    pub alive: u64,
-    /// Median θ (degrees).
-    pub theta_median: f64,
-    /// First quartile of θ.
-    pub theta_q1: f64,
-    /// Third quartile of θ.
-    pub theta_q3: f64,
-    /// Median x (m).
-    pub x_median: f64,
-    /// First quartile of x.
-    pub x_q1: f64,
-    /// Third quartile of x.
-    pub x_q3: f64,
-}
-
-/// Reads `impulse.csv` (cart-pole sweeps); an empty list when there is none.
-pub fn read_impulse(path: &Path) -> Result<Vec<ImpulseRow>> {
+/// Reads the world's trace file at `path` (`trace` names its series); an empty list when
+/// there is none.
+pub fn read_trace(path: &Path, trace: &TraceInfo) -> Result<Vec<TraceRow>> {
     if !path.exists() {
         return Ok(Vec::new());
     }
-    Ok(read_csv(path, &["cell_id", "step", "t", "alive"])?
-        .into_iter()
-        .map(|(_, r)| r)
-        .collect())
+    let [a, b] = trace.series;
+    let names: Vec<String> = [a, b]
+        .iter()
+        .flat_map(|s| ["median", "q1", "q3"].map(|q| format!("{s}_{q}")))
+        .collect();
+    let mut columns: Vec<&str> = vec!["cell_id", "step", "t", "alive"];
+    columns.extend(names.iter().map(String::as_str));
+    let mut rows = Vec::new();
+    let shown = path.display();
+    let mut reader = csv::Reader::from_path(path)
+        .map_err(|e| Error::Input(format!("{shown}: cannot read: {e}")))?;
+    let header = reader
+        .headers()
+        .map_err(|e| Error::Input(format!("{shown}:1: {e}")))?
+        .clone();
+    let at = |name: &str| {
+        header
+            .iter()
+            .position(|h| h == name)
+            .ok_or_else(|| Error::Input(format!("{shown}:1: missing column `{name}`")))
+    };
+    let index: Vec<usize> = columns.iter().map(|c| at(c)).collect::<Result<_>>()?;
+    for row in reader.records() {
+        let row = row.map_err(|e| {
+            let line = e.position().map_or(1, |p| p.line());
+            Error::Input(format!("{shown}:{line}: {e}"))
+        })?;
+        let line = row.position().map_or(1, |p| p.line());
+        let number = |k: usize| -> Result<f64> {
+            let text = row.get(index[k]).unwrap_or_default();
+            text.parse::<f64>()
+                .map_err(|e| Error::Input(format!("{shown}:{line}: {}: {text:?}: {e}", columns[k])))
+        };
+        rows.push(TraceRow {
+            cell_id: number(0)? as usize,
+            step: number(1)? as u32,
+            t: number(2)?,
+            alive: number(3)? as u64,
+            first: [number(4)?, number(5)?, number(6)?],
+            second: [number(7)?, number(8)?, number(9)?],
+        });
+    }
+    Ok(rows)
 }

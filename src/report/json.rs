@@ -102,7 +102,7 @@ pub fn render(model: &ReportModel) -> Value {
                     (
                         m.name().to_string(),
                         json!({
-                            "label": m.label(meta.task),
+                            "label": m.label(),
                             "unit": m.unit(),
                             "horizon": h,
                             "n": s.n,
@@ -188,24 +188,6 @@ pub fn render(model: &ReportModel) -> Value {
             })
         })
         .collect();
-    let lq: Vec<Value> = model
-        .lq
-        .iter()
-        .map(|r| {
-            let b = &r.battery;
-            json!({
-                "controller": r.label,
-                "balance_steps": b.balance_steps,
-                "impulse_failed": b.impulse.failed,
-                "catch_steps": b.impulse.catch,
-                "recovery_2deg": b.impulse.steps_2deg,
-                "recovery_5deg": b.impulse.steps_5deg,
-                "tolerance_pos": b.tolerance_pos,
-                "tolerance_neg": b.tolerance_neg,
-                "swingup_steps_upright": b.swingup_steps_upright,
-            })
-        })
-        .collect();
     let notes: Vec<Value> = model
         .notes
         .iter()
@@ -219,7 +201,8 @@ pub fn render(model: &ReportModel) -> Value {
                 "cell_id": f.cell_id,
                 "baseline_id": f.baseline_id,
                 "metric": f.metric,
-                "text": f.text,
+                "subject": f.subject.plain(),
+                "text": format!("{}, {}", f.subject.plain(), f.text),
                 "warnings": f.warnings,
             })
         })
@@ -239,8 +222,8 @@ pub fn render(model: &ReportModel) -> Value {
             },
         })
     });
-    json!({
-        "report_version": 2,
+    let mut report = json!({
+        "report_version": 3,
         "srl_version": env!("CARGO_PKG_VERSION"),
         "name": meta.name,
         "task": meta.task.name(),
@@ -253,7 +236,6 @@ pub fn render(model: &ReportModel) -> Value {
         "cells": cells_json,
         "comparisons": comparisons,
         "value_comparisons": value_comparisons,
-        "lq_battery": lq,
         "notes": notes,
         "findings": findings,
         "aa_check": aa,
@@ -273,5 +255,10 @@ pub fn render(model: &ReportModel) -> Value {
             })).collect::<Vec<_>>(),
             "method": "batches: a comparison whose two-sample BCa interval of the RMST difference is wider than the target grows to ceil(n (h / target)^2) per cell (at least 20% more, at most max_replicates) until it reaches it",
         })),
-    })
+    });
+    // The world's own entries (the cart-pole's LQ battery).
+    for (key, value) in &model.world.json {
+        report[*key] = value.clone();
+    }
+    report
 }

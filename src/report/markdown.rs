@@ -3,14 +3,11 @@
 
 use std::fmt::Write as _;
 
-use crate::control::lq::LqVariant;
 use crate::format::markdown_table;
-use crate::named::Named;
-use crate::spec::Task;
+use crate::world::{Entry, Table};
 
 use super::analysis::{AA_THRESHOLD, AaVerdict, MetricSummary, Pairing};
-use super::metric::{Measure, Metric};
-use super::model::{Figure, Placement, ReportModel, cell_title};
+use super::model::{Figure, Placement, ReportModel};
 use super::text::{capitalise, fmt, fmt_p, interval, median, power};
 
 /// The text of report.md.
@@ -97,7 +94,7 @@ pub fn render(model: &ReportModel) -> String {
                 metric.name(),
                 format!(
                     "**{}** ({}, horizon {}):\n",
-                    capitalise(metric.label(meta.task)),
+                    capitalise(metric.label()),
                     metric.unit(),
                     fmt(analysis.horizons[m], 0)
                 ),
@@ -117,7 +114,7 @@ pub fn render(model: &ReportModel) -> String {
         }
         let _ = writeln!(s, "{heading}");
         for f in findings {
-            let mut line = format!("- {}", f.text);
+            let mut line = format!("- {}", f.markdown());
             for w in &f.warnings {
                 let _ = write!(line, " ⚠ {w}.");
             }
@@ -157,7 +154,9 @@ pub fn render(model: &ReportModel) -> String {
         }
     }
     sequential_table(&mut s, model);
-    paper_table(&mut s, model);
+    if let Some(table) = &model.world.paper {
+        world_table(&mut s, model, table);
+    }
     let headline: Vec<&Figure> = model
         .figures
         .iter()
@@ -173,7 +172,9 @@ pub fn render(model: &ReportModel) -> String {
     for m in 0..analysis.metrics.len() {
         summary_table(&mut s, model, m);
     }
-    battery_table(&mut s, model);
+    if let Some(table) = &model.world.battery {
+        world_table(&mut s, model, table);
+    }
     let _ = writeln!(
         s,
         "\n## Supervised against baseline (independent samples)\n"
@@ -279,7 +280,7 @@ fn summary_table(out: &mut String, model: &ReportModel, m: usize) {
     let _ = writeln!(
         out,
         "\n**{}** ({}; horizon {}):\n",
-        metric.label(model.meta.task),
+        metric.label(),
         metric.unit(),
         fmt(horizon, 0)
     );
@@ -300,7 +301,7 @@ fn summary_table(out: &mut String, model: &ReportModel, m: usize) {
         .map(|cell| {
             let s: &MetricSummary = &analysis.summaries[cell.id][m];
             vec![
-                format!("{} {}", cell.id, cell_title(cell)),
+                format!("{} {}", cell.id, cell.title()),
                 if cell.is_baseline() {
                     "baseline"
                 } else {
@@ -365,158 +366,50 @@ fn sequential_table(s: &mut String, model: &ReportModel) {
     ));
 }
 
-fn paper_table(s: &mut String, model: &ReportModel) {
+/// A table of the world's, its entries filled in from the report's estimates.
+fn world_table(s: &mut String, model: &ReportModel, table: &Table) {
     let analysis = &model.analysis;
-    let pct = model.percent();
-    match model.meta.task {
-        Task::Gridworld => {
-            let Some(paper) = model.paper else {
-                return;
-            };
-            let horizon = analysis.horizons[0];
-            let m = |cell: usize, k: usize| median(&analysis.summaries[cell][k].km_median, horizon);
-            let _ = writeln!(
-                s,
-                "\n### Paper vs here (ε = 0.1, α = 1, γ = 0.95, `paper` waypoints, f = 1)\n"
-            );
-            let rows = vec![
-                vec![
-                    format!("episodes to find the optimal path (median E_find [{pct}%])"),
-                    "20 vs 30".into(),
-                    m(paper.supervised, 1),
-                    m(paper.baseline, 1),
-                ],
-                vec![
-                    format!("episodes to convergence (median E_conv [{pct}%])"),
-                    "—".into(),
-                    m(paper.supervised, 0),
-                    m(paper.baseline, 0),
-                ],
-            ];
-            s.push_str(&markdown_table(
-                &[
-                    "quantity",
-                    "paper",
-                    "here: supervised",
-                    "here: unsupervised",
-                ],
-                &rows,
-            ));
-            let _ = writeln!(
-                s,
-                "\nThe paper's 20 vs 30 comes from single Matlab runs without intervals; the 1 000-seed reference of tests/fixtures gives E_find means 18.9 vs 31.1 and E_conv means 26.4 vs 44.2."
-            );
+    if !table.heading.is_empty() {
+        let _ = writeln!(s, "\n### {}\n", table.heading);
+    }
+    if let Some(lead) = &table.lead {
+        let _ = writeln!(s, "\n{lead}\n");
+    }
+    let entry = |e: &Entry| match e {
+        Entry::Text(t) => t.clone(),
+        Entry::Median { cell, metric } => {
+            let m = analysis.metric_index_named(metric);
+            median(
+                &analysis.summaries[*cell][m].km_median,
+                analysis.horizons[m],
+            )
         }
-        Task::CartpoleSwingup | Task::CartpoleBalance => {
-            let show = |v: Option<u32>| v.map_or("never".to_string(), |n| n.to_string());
-            let _ = writeln!(
-                s,
-                "\n### Paper vs here: recovery from the 75°/s impulse (steps of 0.02 s)\n"
-            );
-            let mut rows: Vec<Vec<String>> = model
-                .lq
-                .iter()
-                .map(|r| {
-                    let paper = match r.variant {
-                        LqVariant::Clamped => "250 (\"limited\" LQ)",
-                        _ => "—",
-                    };
-                    let i = &r.battery.impulse;
-                    vec![
-                        r.label.clone(),
-                        paper.into(),
-                        show(i.catch),
-                        show(i.steps_2deg),
-                        show(i.steps_5deg),
-                    ]
-                })
-                .collect();
-            let metric_index = |m: Metric| analysis.metrics.iter().position(|&x| x == m);
-            let (Some(catch), Some(r2), Some(r5)) = (
-                metric_index(Metric::Catch),
-                metric_index(Metric::Recovery2Deg),
-                metric_index(Metric::Recovery5Deg),
-            ) else {
-                return;
+        Entry::MeanMedian { cell, measure } => {
+            let Some(m) = analysis.measures.iter().position(|x| x.name() == *measure) else {
+                return "—".into();
             };
-            for (cell, summaries) in model.cells.iter().zip(&analysis.summaries) {
-                rows.push(vec![
-                    format!(
-                        "learned greedy policies of cell {} ({}), KM median over runs",
-                        cell.id,
-                        cell_title(cell)
-                    ),
-                    "30".into(),
-                    median(&summaries[catch].km_median, analysis.horizons[catch]),
-                    median(&summaries[r2].km_median, analysis.horizons[r2]),
-                    median(&summaries[r5].km_median, analysis.horizons[r5]),
-                ]);
+            let v = &analysis.value_summaries[*cell][m];
+            if v.n == 0 {
+                "—".into()
+            } else {
+                format!(
+                    "{}; median {}",
+                    interval(&v.mean, 1),
+                    interval(&v.median, 1)
+                )
             }
-            s.push_str(&markdown_table(
-                &[
-                    "controller",
-                    "paper",
-                    "here: catch (25 steps within 2°)",
-                    "here: recovery, 2° band",
-                    "here: recovery, 5° band",
-                ],
-                &rows,
-            ));
-            let _ = writeln!(
-                s,
-                "\nThe paper's \"30 iterations\" for its RL agent is a time to catch the pole; its 250 for the \"limited\" LQ gives no weights (these are the Bryson weights of docs/method.md §3). The learned policies are the greedy policies at the end of the budget, without exploration or supervisor."
-            );
         }
-    }
-}
-
-/// The final battery (docs/method.md §4) per cell, and the same tests for the LQ variants.
-fn battery_table(out: &mut String, model: &ReportModel) {
-    let analysis = &model.analysis;
-    if analysis.measures.is_empty() {
-        return;
-    }
-    let pct = model.percent();
-    let _ = writeln!(
-        out,
-        "\n**Final battery** (the greedy policy at the end of the budget, no exploration, no supervisor; mean [t {pct}%] and median [bootstrap {pct}%] over runs):\n"
-    );
-    let mut header = vec!["cell".to_string()];
-    header.extend(analysis.measures.iter().map(|m| m.label().to_string()));
-    let mut rows: Vec<Vec<String>> = model
-        .cells
+        Entry::CellTitle { cell } => format!("{cell} {}", model.cells[*cell].title()),
+    };
+    let rows: Vec<Vec<String>> = table
+        .rows
         .iter()
-        .map(|cell| {
-            let mut row = vec![format!("{} {}", cell.id, cell_title(cell))];
-            for v in &analysis.value_summaries[cell.id] {
-                row.push(if v.n == 0 {
-                    "—".into()
-                } else {
-                    format!(
-                        "{}; median {}",
-                        interval(&v.mean, 1),
-                        interval(&v.median, 1)
-                    )
-                });
-            }
-            row
-        })
+        .map(|row| row.iter().map(entry).collect())
         .collect();
-    for r in &model.lq {
-        let b = &r.battery;
-        let mut row = vec![r.label.clone()];
-        for m in &analysis.measures {
-            row.push(match m {
-                Measure::BalanceSteps => fmt(b.balance_steps, 1),
-                Measure::TolerancePos => b.tolerance_pos.to_string(),
-                Measure::ToleranceNeg => b.tolerance_neg.to_string(),
-                Measure::SwingupSteps => b.swingup_steps_upright.to_string(),
-                _ => "—".into(),
-            });
-        }
-        rows.push(row);
+    s.push_str(&markdown_table(&table.header, &rows));
+    if let Some(note) = &table.note {
+        let _ = writeln!(s, "\n{note}");
     }
-    out.push_str(&markdown_table(&header, &rows));
 }
 
 fn methods(s: &mut String) {

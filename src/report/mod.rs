@@ -7,7 +7,10 @@
 
 pub mod analysis;
 pub mod between;
+mod build;
 pub mod data;
+pub mod figures;
+pub mod findings;
 pub mod html;
 pub mod interval;
 pub mod json;
@@ -27,7 +30,8 @@ use crate::error::{Error, Result};
 use crate::files::write_atomic;
 use crate::sweep::{Experiment, RunRecord, SweepDir};
 
-use data::{CurveRow, ImpulseRow, read_curves, read_impulse, read_runs};
+use crate::world::{TraceRow, Worlds};
+use data::{CurveRow, read_curves, read_runs, read_trace};
 
 /// The inputs of a report, read from a sweep directory and checked against its spec.
 #[derive(Debug)]
@@ -38,13 +42,14 @@ pub struct ReportInputs {
     pub runs: Vec<RunRecord>,
     /// curves.csv.
     pub curves: Vec<CurveRow>,
-    /// impulse.csv (cart-pole).
-    pub impulse: Vec<ImpulseRow>,
+    /// The world's trace file (the cart-pole's impulse.csv), if it has one.
+    pub trace: Vec<TraceRow>,
 }
 
-/// Reads `dir`'s spec.toml, runs.csv and curves.csv.
-pub fn load(dir: &SweepDir) -> Result<ReportInputs> {
-    let experiment = dir.recorded_experiment()?;
+/// Reads `dir`'s spec.toml (of a task of one of `worlds`), runs.csv, curves.csv and the
+/// world's trace file.
+pub fn load(dir: &SweepDir, worlds: &Worlds) -> Result<ReportInputs> {
+    let experiment = dir.recorded_experiment(worlds)?;
     let runs = read_runs(&dir.file("runs.csv"), &experiment)?;
     let cfg = analysis::bootstrap_config(experiment.spec());
     if let Some(second) = sequential::plan(&experiment, &runs, &cfg) {
@@ -62,12 +67,15 @@ pub fn load(dir: &SweepDir) -> Result<ReportInputs> {
         }
     }
     let curves = read_curves(&dir.file("curves.csv"))?;
-    let impulse = read_impulse(&dir.file("impulse.csv"))?;
+    let trace = match experiment.world().trace() {
+        Some(info) => read_trace(&dir.file(info.file), &info)?,
+        None => Vec::new(),
+    };
     Ok(ReportInputs {
         experiment,
         runs,
         curves,
-        impulse,
+        trace,
     })
 }
 

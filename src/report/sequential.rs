@@ -9,9 +9,9 @@
 //! seed: the same seeds give the same batches and the same bytes, whatever `--jobs`, and
 //! `srl-sweep report` replays the batches to check runs.csv.
 
-use crate::named::Named;
 use crate::spec::Sequential;
 use crate::stats::bootstrap::BootstrapConfig;
+use crate::sweep::run::{Planner, Stage};
 use crate::sweep::{Experiment, Plan, RunRecord};
 
 use super::analysis::{baseline_of, cell_observations, compare};
@@ -75,6 +75,22 @@ pub struct SequentialPlan {
     pub comparisons: Vec<PlannedComparison>,
 }
 
+/// The engine's planner of sequential stages ([`crate::sweep::run()`]): each stage's runs plan
+/// the next, with the spec's bootstrap settings.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct SequentialPlanner;
+
+impl Planner for SequentialPlanner {
+    fn next(&self, experiment: &Experiment, records: &[RunRecord]) -> Option<Stage> {
+        let cfg = super::analysis::bootstrap_config(experiment.spec());
+        plan(experiment, records, &cfg).map(|p| Stage {
+            plan: p.plan,
+            batches: p.batches,
+            complete: p.complete,
+        })
+    }
+}
+
 /// Replays the batches of `experiment`'s sequential replication over `runs`: from the pilot,
 /// each batch whose runs are all present plans the next. `None` when the spec is not
 /// sequential.
@@ -85,7 +101,7 @@ pub fn plan(
 ) -> Option<SequentialPlan> {
     let spec = experiment.spec();
     let settings = spec.sequential.clone()?;
-    let metric = Metric::from_name(&settings.metric).expect("validated metric name");
+    let metric = Metric::named(experiment, &settings.metric).expect("validated metric name");
     let horizon = metric.horizon(experiment);
     let cells = experiment.cells();
     let max = settings.max_replicates;

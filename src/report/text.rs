@@ -3,20 +3,7 @@
 use super::interval::Interval;
 use crate::stats::power::{NoPower, SeedsForPower};
 
-/// A number for prose: integers without decimals, others with `decimals`.
-pub fn fmt(v: f64, decimals: usize) -> String {
-    if v == f64::INFINITY {
-        "∞".into()
-    } else if v == f64::NEG_INFINITY {
-        "−∞".into()
-    } else if !v.is_finite() {
-        "—".into()
-    } else if v == v.round() && v.abs() < 1e12 {
-        format!("{}", v as i64)
-    } else {
-        format!("{v:.decimals$}")
-    }
-}
+pub use crate::format::{capitalise, prose as fmt};
 
 /// The smallest p-value a report prints or writes: the χ² and t approximations behind the
 /// p-values support nothing finer, and a CSV reader may round a smaller number to 0.
@@ -85,14 +72,6 @@ pub fn median(i: &Interval, horizon: f64) -> String {
 pub fn percent(confidence: f64) -> String {
     let p = (confidence * 100.0 * 1e6).round() / 1e6;
     format!("{p}")
-}
-
-/// The text with its first letter in upper case.
-pub fn capitalise(text: &str) -> String {
-    let mut chars = text.chars();
-    chars
-        .next()
-        .map_or(String::new(), |c| c.to_uppercase().chain(chars).collect())
 }
 
 #[cfg(test)]

@@ -163,7 +163,7 @@ pub fn compare_values(
         "cell={};baseline={};measure={}",
         ids.0,
         ids.1,
-        crate::named::Named::name(measure)
+        measure.name()
     );
     let mut rng = cfg.rng(&format!("{key};unpaired"));
     // The flipped samples hold the same counts in reverse order of value: resample those, so one

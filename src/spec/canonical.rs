@@ -65,8 +65,9 @@ pub fn encode(spec: &Spec) -> String {
         };
         line(&format!("sweep.{}", axis.name()), value);
     }
-    match spec.task {
-        Task::Gridworld => {
+    let task = spec.task;
+    if task == Task::GRIDWORLD {
+        {
             let g = &spec.gridworld;
             line("gridworld.map", string(&g.map.to_ascii()));
             line("gridworld.max_steps", g.max_steps.to_string());
@@ -84,20 +85,19 @@ pub fn encode(spec: &Spec) -> String {
                 );
             }
         }
-        Task::CartpoleSwingup | Task::CartpoleBalance => {
+    } else if let Some(cartpole_task) = task.cartpole() {
+        {
             let c = &spec.cartpole;
             let p = &c.params;
             line("cartpole.friction", string(p.friction.name()));
             line("cartpole.integrator", string(p.integrator.name()));
-            let max_steps = spec
-                .task
-                .cartpole()
-                .map_or(0, |t| spec.cartpole_max_steps(t));
-            line("cartpole.max_steps", max_steps.to_string());
-            let task = spec.task.cartpole().expect("a cart-pole task");
+            line(
+                "cartpole.max_steps",
+                spec.cartpole_max_steps(cartpole_task).to_string(),
+            );
             line(
                 "cartpole.eval_every",
-                spec.cartpole_eval_every(task).to_string(),
+                spec.cartpole_eval_every(cartpole_task).to_string(),
             );
             line("cartpole.eval_starts", c.eval_starts.to_string());
             line("cartpole.boxes", string(c.boxes.name()));
@@ -130,6 +130,11 @@ pub fn encode(spec: &Spec) -> String {
             line("cartpole.swingup.theta_dot", numbers(&w.theta_dot));
             line("lq.q_diag", numbers(&spec.lq.q_diag));
             line("lq.r", number(spec.lq.r));
+        }
+    } else if let Some(table) = spec.world_tables.get(task.world()) {
+        // A world outside srl: its own table, as it encodes it.
+        for (key, value) in table.encode() {
+            line(&format!("{}.{key}", task.world()), value);
         }
     }
     s

@@ -17,13 +17,16 @@
 //! `rollout`, `train`) ignore problems elsewhere.
 
 pub mod canonical;
+pub mod cell;
 pub mod document;
 mod read;
 pub mod table;
 mod validate;
+pub mod world;
 
 use std::collections::BTreeMap;
 use std::path::Path;
+use std::sync::Arc;
 
 use crate::agent::AgentParams;
 use crate::control::lq::{LqDesign, LqWeights, design};
@@ -31,54 +34,183 @@ use crate::env::boxes::{BalanceEdges, Boxes, BoxesPreset, SwingUpEdges};
 use crate::env::cartpole::CartPoleParams;
 use crate::env::gridworld::GridMap;
 use crate::error::{Diagnostic, Diagnostics};
-use crate::named::Named;
 use crate::supervisor::WaypointSet;
 use crate::train::{Bootstrap, CartPoleTask};
 
+pub use cell::{Cell, expand};
 pub use document::Override;
 use document::{Document, Sources};
 use table::{Bounds, LEARNING_RATE, Spans, UNIT};
+pub use world::{SpecWorld, WorldTable};
 
-/// What a sweep trains.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Task {
-    /// The grid world with waypoint advice.
-    Gridworld,
-    /// Cart-pole swing-up and balancing with LQ advice.
-    CartpoleSwingup,
-    /// Cart-pole balancing from near upright with LQ advice.
-    CartpoleBalance,
+/// What a sweep trains: one task of a world, as `task = "..."` names it. The world declares
+/// it ([`TaskInfo`]); the three built-in tasks are constants.
+#[derive(Clone, Copy)]
+pub struct Task(&'static TaskInfo);
+
+/// A task's name and what its cells and metrics are, declared once by its world.
+#[derive(Debug)]
+pub struct TaskInfo {
+    /// The name a spec gives (`task = "gridworld"`).
+    pub name: &'static str,
+    /// The world that trains it.
+    pub world: &'static str,
+    /// Training budget in episodes when the spec gives none.
+    pub default_episodes: u32,
+    /// Learning hyperparameters when the spec gives none.
+    pub default_agent: AgentParams,
+    /// The axes of its cells, in order: the columns of every table that lists cells.
+    pub axes: &'static [Axis],
+    /// Its time-to-event metrics by name, in report order.
+    pub time_metrics: &'static [&'static str],
 }
-crate::named!(Task, "task", {
-    Gridworld => "gridworld",
-    CartpoleSwingup => "cartpole-swingup",
-    CartpoleBalance => "cartpole-balance",
-});
+
+/// The axes every task's cells have.
+const COMMON_AXES: [Axis; 5] = [
+    Axis::Epsilon,
+    Axis::Alpha,
+    Axis::Gamma,
+    Axis::SupervisorFraction,
+    Axis::AdviceEpisodes,
+];
 
 impl Task {
+    /// The grid world with waypoint advice.
+    pub const GRIDWORLD: Task = Task(&TaskInfo {
+        name: "gridworld",
+        world: "gridworld",
+        default_episodes: 150,
+        default_agent: AgentParams::GRIDWORLD,
+        axes: &[
+            COMMON_AXES[0],
+            COMMON_AXES[1],
+            COMMON_AXES[2],
+            COMMON_AXES[3],
+            COMMON_AXES[4],
+            Axis::Waypoints,
+        ],
+        time_metrics: &["e_conv", "e_find"],
+    });
+    /// Cart-pole swing-up and balancing with LQ advice.
+    pub const CARTPOLE_SWINGUP: Task = Task(&CARTPOLE_TASKS[0]);
+    /// Cart-pole balancing from near upright with LQ advice.
+    pub const CARTPOLE_BALANCE: Task = Task(&CARTPOLE_TASKS[1]);
+    /// The built-in tasks.
+    pub const BUILT_IN: [Task; 3] = [
+        Task::GRIDWORLD,
+        Task::CARTPOLE_SWINGUP,
+        Task::CARTPOLE_BALANCE,
+    ];
+
+    /// The task `info` declares.
+    pub const fn new(info: &'static TaskInfo) -> Task {
+        Task(info)
+    }
+
+    /// Its declaration.
+    pub fn info(self) -> &'static TaskInfo {
+        self.0
+    }
+
+    /// Its name in specs and outputs.
+    pub fn name(self) -> &'static str {
+        self.0.name
+    }
+
+    /// The world that trains it.
+    pub fn world(self) -> &'static str {
+        self.0.world
+    }
+
     /// The cart-pole task, if this is one.
     pub fn cartpole(self) -> Option<CartPoleTask> {
-        match self {
-            Task::Gridworld => None,
-            Task::CartpoleSwingup => Some(CartPoleTask::SwingUp),
-            Task::CartpoleBalance => Some(CartPoleTask::Balance),
+        if self == Task::CARTPOLE_SWINGUP {
+            Some(CartPoleTask::SwingUp)
+        } else if self == Task::CARTPOLE_BALANCE {
+            Some(CartPoleTask::Balance)
+        } else {
+            None
         }
     }
 
     /// Default training budget in episodes.
     pub fn default_episodes(self) -> u32 {
-        match self {
-            Task::Gridworld => 150,
-            _ => 2_000,
-        }
+        self.0.default_episodes
     }
 
     /// Default learning hyperparameters.
     pub fn default_agent(self) -> AgentParams {
-        match self {
-            Task::Gridworld => AgentParams::GRIDWORLD,
-            _ => AgentParams::CARTPOLE,
+        self.0.default_agent
+    }
+
+    /// The task called `name` among `tasks`.
+    pub fn find(name: &str, tasks: &[Task]) -> Option<Task> {
+        tasks.iter().copied().find(|t| t.name() == name)
+    }
+
+    /// `"a", "b" or "c"`: the names of `tasks` for an error message.
+    pub fn expected(tasks: &[Task]) -> String {
+        let names: Vec<String> = tasks.iter().map(|t| format!("{:?}", t.name())).collect();
+        match names.split_last() {
+            Some((last, rest)) if !rest.is_empty() => format!("{} or {last}", rest.join(", ")),
+            _ => names.join(""),
         }
+    }
+}
+
+const CARTPOLE_AXES: [Axis; 6] = [
+    COMMON_AXES[0],
+    COMMON_AXES[1],
+    COMMON_AXES[2],
+    COMMON_AXES[3],
+    COMMON_AXES[4],
+    Axis::Boxes,
+];
+
+const CARTPOLE_METRICS: [&str; 5] = [
+    "e_conv",
+    "e_find",
+    "catch_steps",
+    "recovery_2deg",
+    "recovery_5deg",
+];
+
+const CARTPOLE_TASKS: [TaskInfo; 2] = [
+    TaskInfo {
+        name: "cartpole-swingup",
+        world: "cartpole",
+        default_episodes: 2_000,
+        default_agent: AgentParams::CARTPOLE,
+        axes: &CARTPOLE_AXES,
+        time_metrics: &CARTPOLE_METRICS,
+    },
+    TaskInfo {
+        name: "cartpole-balance",
+        world: "cartpole",
+        default_episodes: 2_000,
+        default_agent: AgentParams::CARTPOLE,
+        axes: &CARTPOLE_AXES,
+        time_metrics: &CARTPOLE_METRICS,
+    },
+];
+
+impl PartialEq for Task {
+    fn eq(&self, other: &Task) -> bool {
+        self.name() == other.name()
+    }
+}
+
+impl Eq for Task {}
+
+impl std::fmt::Debug for Task {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Task({:?})", self.name())
+    }
+}
+
+impl std::fmt::Display for Task {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
     }
 }
 
@@ -136,24 +268,7 @@ impl Axis {
 
     /// The axes of `task`'s cells, in order: the columns of every table that lists cells.
     pub fn for_task(task: Task) -> &'static [Axis] {
-        match task {
-            Task::Gridworld => &[
-                Axis::Epsilon,
-                Axis::Alpha,
-                Axis::Gamma,
-                Axis::SupervisorFraction,
-                Axis::AdviceEpisodes,
-                Axis::Waypoints,
-            ],
-            _ => &[
-                Axis::Epsilon,
-                Axis::Alpha,
-                Axis::Gamma,
-                Axis::SupervisorFraction,
-                Axis::AdviceEpisodes,
-                Axis::Boxes,
-            ],
-        }
+        task.info().axes
     }
 
     /// The `[agent]` value a numeric axis takes when it is not swept (NaN: none).
@@ -313,18 +428,9 @@ pub struct Sequential {
     pub max_replicates: u32,
 }
 
-/// The time-to-event metrics of `task` by name, in report order (the report's `Metric`s).
+/// The time-to-event metrics of `task` by name, in report order.
 pub fn time_metric_names(task: Task) -> &'static [&'static str] {
-    match task {
-        Task::Gridworld => &["e_conv", "e_find"],
-        _ => &[
-            "e_conv",
-            "e_find",
-            "catch_steps",
-            "recovery_2deg",
-            "recovery_5deg",
-        ],
-    }
+    task.info().time_metrics
 }
 
 /// The `[report]` table: how the statistics are computed.
@@ -361,11 +467,13 @@ pub enum Section {
     Lq,
     /// `[report]`.
     Report,
+    /// The tables of a world outside srl ([`SpecWorld::tables`]).
+    World,
 }
 
 impl Section {
     /// Every section: what a sweep needs.
-    pub const ALL: [Section; 8] = [
+    pub const ALL: [Section; 9] = [
         Section::Top,
         Section::Agent,
         Section::Sweep,
@@ -374,17 +482,19 @@ impl Section {
         Section::Cartpole,
         Section::Lq,
         Section::Report,
+        Section::World,
     ];
     /// What `lq` and `rollout` read.
     pub const CONTROL: [Section; 2] = [Section::Cartpole, Section::Lq];
     /// What `train` reads: everything but the axes and the statistics.
-    pub const TRAINING: [Section; 6] = [
+    pub const TRAINING: [Section; 7] = [
         Section::Top,
         Section::Agent,
         Section::Gridworld,
         Section::Waypoints,
         Section::Cartpole,
         Section::Lq,
+        Section::World,
     ];
 }
 
@@ -430,6 +540,11 @@ pub struct Spec {
     pub lq: LqWeights,
     /// `[report]`.
     pub report: ReportSpec,
+    /// The tables of worlds outside srl, by world.
+    pub world_tables: BTreeMap<&'static str, Arc<dyn WorldTable>>,
+    /// The tasks the spec could name (the built-in ones and those of the worlds it was read
+    /// with).
+    pub tasks: Vec<Task>,
     /// Where each value was written, for messages about it.
     origin: SpecOrigin,
 }
@@ -446,15 +561,15 @@ impl Spec {
     pub fn defaults() -> Spec {
         Spec {
             name: "srl".into(),
-            task: Task::Gridworld,
+            task: Task::GRIDWORLD,
             task_given: false,
             seed: 0,
             replicates: DEFAULT_REPLICATES,
-            episodes: Task::Gridworld.default_episodes(),
+            episodes: Task::GRIDWORLD.default_episodes(),
             curve_points: 200,
             max_runs: DEFAULT_MAX_RUNS,
             agent: AgentSpec {
-                params: Task::Gridworld.default_agent(),
+                params: Task::GRIDWORLD.default_agent(),
                 supervisor_fraction: 1.0,
                 bootstrap: Bootstrap::AdviceConsistent,
                 advice_episodes: None,
@@ -485,6 +600,8 @@ impl Spec {
                 bootstrap_seed: default_bootstrap_seed(0),
                 aa_splits: 1_000,
             },
+            world_tables: BTreeMap::new(),
+            tasks: Task::BUILT_IN.to_vec(),
             origin: SpecOrigin::default(),
         }
     }
@@ -496,15 +613,32 @@ impl Spec {
         needed: &[Section],
         overrides: &[Override],
     ) -> Result<Spec, Diagnostics> {
-        let text = std::fs::read_to_string(path).map_err(|e| {
+        Spec::from_file_with(path, needed, overrides, &[])
+    }
+
+    /// [`Spec::from_file`], where the spec may also name the tasks of `worlds` and give their
+    /// tables.
+    pub fn from_file_with(
+        path: &Path,
+        needed: &[Section],
+        overrides: &[Override],
+        worlds: &[&dyn SpecWorld],
+    ) -> Result<Spec, Diagnostics> {
+        let text = Spec::read_text(path)?;
+        Spec::parse_with(&text, path, needed, overrides, worlds)
+    }
+
+    /// The text of the spec file at `path`; a file that cannot be read is a problem at its
+    /// start.
+    pub fn read_text(path: &Path) -> Result<String, Diagnostics> {
+        std::fs::read_to_string(path).map_err(|e| {
             let message = if e.kind() == std::io::ErrorKind::NotFound {
                 "no such spec file".to_string()
             } else {
                 format!("cannot read the spec file: {e}")
             };
             Diagnostics::one(Diagnostic::in_file(path, 1, 1, message))
-        })?;
-        Spec::parse(&text, path, needed, overrides)
+        })
     }
 
     /// Reads a spec from its text (`path` is only used in diagnostics and for the default name).
@@ -514,8 +648,20 @@ impl Spec {
         needed: &[Section],
         overrides: &[Override],
     ) -> Result<Spec, Diagnostics> {
+        Spec::parse_with(text, path, needed, overrides, &[])
+    }
+
+    /// [`Spec::parse`], where the spec may also name the tasks of `worlds` and give their
+    /// tables.
+    pub fn parse_with(
+        text: &str,
+        path: &Path,
+        needed: &[Section],
+        overrides: &[Override],
+        worlds: &[&dyn SpecWorld],
+    ) -> Result<Spec, Diagnostics> {
         let document = Document::parse(text, path, overrides).map_err(Diagnostics)?;
-        let (spec, errors) = read::read(&document, path);
+        let (spec, errors) = read::read(&document, path, worlds);
         let mut errors: Vec<Diagnostic> = errors
             .into_iter()
             .filter(|(section, _)| *section == Section::Syntax || needed.contains(section))
@@ -545,7 +691,7 @@ impl Spec {
             &[],
             format!(
                 "task: missing; a sweep needs one of task = {}",
-                Task::expected()
+                Task::expected(&self.tasks)
             ),
         )))
     }
@@ -592,7 +738,7 @@ mod tests {
     #[test]
     fn empty_spec_is_all_defaults() {
         let spec = parse("").unwrap();
-        assert_eq!(spec.task, Task::Gridworld);
+        assert_eq!(spec.task, Task::GRIDWORLD);
         assert_eq!(spec.agent.params, AgentParams::GRIDWORLD);
         assert_eq!(spec.name, "t");
     }

@@ -5,20 +5,34 @@ use std::path::Path;
 
 use super::document::{Document, Loc, Node};
 use super::table::{
-    ANY, ANY_U64, COUNT, Collector, NON_NEGATIVE, Name, OPEN_UNIT, POSITIVE, TableHelper,
+    ANY, ANY_U64, COUNT, Collector, NON_NEGATIVE, OPEN_UNIT, POSITIVE, TableHelper, suggest,
 };
-use super::{Axis, AxisValues, PAPER, Section, Spec, Task, default_bootstrap_seed, validate};
+use super::{
+    Axis, AxisValues, PAPER, Section, Spec, SpecWorld, Task, default_bootstrap_seed, validate,
+};
 use crate::env::gridworld::{Action, GridMap};
 use crate::error::Diagnostic;
 use crate::named::Named;
 use crate::supervisor::{Waypoint, WaypointSet};
 
-/// Reads `document` into a spec and every problem found (reading and validation).
-pub(super) fn read(document: &Document, path: &Path) -> (Spec, Vec<(Section, Diagnostic)>) {
+/// Reads `document` into a spec and every problem found (reading and validation); the spec
+/// may name the tasks of `worlds` and give their tables.
+pub(super) fn read(
+    document: &Document,
+    path: &Path,
+    worlds: &[&dyn SpecWorld],
+) -> (Spec, Vec<(Section, Diagnostic)>) {
     let mut c = Collector::new(&document.sources);
     let mut spec = Spec::defaults();
+    spec.tasks.extend(worlds.iter().flat_map(|w| w.tasks()));
     let mut root = TableHelper::root(&document.root);
     read_top(&mut root, &mut c, &mut spec, path);
+    for world in worlds {
+        if let Some(table) = world.read(&mut root, &mut c) {
+            let name = world.tasks().first().map_or("", |t| t.world());
+            spec.world_tables.insert(name, table);
+        }
+    }
 
     let agent = root.table(&mut c, "agent", Section::Agent);
     read_agent(agent, &mut c, &mut spec);
@@ -47,9 +61,27 @@ fn read_top(t: &mut TableHelper<'_>, c: &mut Collector<'_>, spec: &mut Spec, pat
         spec.name = stem.to_string_lossy().into_owned();
     }
     t.set(c, "name", &mut spec.name);
-    if let Some((Name(task), _)) = t.get::<Name<Task>>(c, "task") {
-        spec.task = task;
-        spec.task_given = true;
+    if let Some((name, loc)) = t.get::<String>(c, "task") {
+        match Task::find(&name, &spec.tasks) {
+            Some(task) => {
+                spec.task = task;
+                spec.task_given = true;
+            }
+            None => {
+                let hint = suggest(&name, spec.tasks.iter().map(|t| t.name()))
+                    .map(|n| format!("; did you mean {n:?}?"))
+                    .unwrap_or_default();
+                t.invalid(
+                    c,
+                    "task",
+                    loc,
+                    format!(
+                        "unknown task {name:?} (expected {}){hint}",
+                        Task::expected(&spec.tasks)
+                    ),
+                );
+            }
+        }
     }
     // Defaults that depend on the task, before any value that overrides them.
     spec.agent.params = spec.task.default_agent();

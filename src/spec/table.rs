@@ -281,6 +281,11 @@ impl<'t> TableHelper<'t> {
         Some(item)
     }
 
+    /// Records that the value of `key` at `loc` is invalid, with `message` (`field: message`).
+    pub fn invalid(&self, c: &mut Collector<'_>, key: &str, loc: Loc, message: String) {
+        self.report(c, key, loc, Mismatch::Invalid(message));
+    }
+
     fn report(&self, c: &mut Collector<'_>, key: &str, loc: Loc, m: Mismatch) {
         let message = match m {
             Mismatch::Type { expected, found } => format!("expected {expected}, found {found}"),

@@ -4,7 +4,7 @@
 
 use super::document::Sources;
 use super::table::{Collector, suggest};
-use super::{Axis, AxisValues, PAPER, Section, Spec, Task};
+use super::{Axis, AxisValues, PAPER, Section, Spec};
 use crate::named::Named;
 
 /// Runs every check and records the problems in `c`.
@@ -19,11 +19,15 @@ pub(super) fn validate(c: &mut Collector<'_>, spec: &Spec) {
 fn cartpole(c: &mut Collector<'_>, spec: &Spec) {
     let Some(task) = spec.task.cartpole() else {
         if let Some(loc) = c.spans.get("sweep.boxes") {
-            c.error(
-                Section::Sweep,
-                loc,
-                "sweep.boxes: box layouts are the cart-pole's; the grid world has none",
-            );
+            let message = if spec.task == super::Task::GRIDWORLD {
+                "sweep.boxes: box layouts are the cart-pole's; the grid world has none".to_string()
+            } else {
+                format!(
+                    "sweep.boxes: box layouts are the cart-pole's; the task {} has none",
+                    spec.task.name()
+                )
+            };
+            c.error(Section::Sweep, loc, message);
         }
         return;
     };
@@ -195,11 +199,17 @@ fn waypoints(c: &mut Collector<'_>, spec: &Spec) {
             format!("waypoints.{PAPER}: {PAPER:?} is the built-in set of docs/method.md §2; give yours another name"),
         );
     }
-    if spec.task != Task::Gridworld {
-        let advised_by = format!(
-            "waypoints are grid-world advice; the task {} is advised by the LQ controller",
-            spec.task.name()
-        );
+    if !Axis::for_task(spec.task).contains(&Axis::Waypoints) {
+        let advised_by = match spec.task.cartpole() {
+            Some(_) => format!(
+                "waypoints are grid-world advice; the task {} is advised by the LQ controller",
+                spec.task.name()
+            ),
+            None => format!(
+                "waypoints are grid-world advice; the task {} has none",
+                spec.task.name()
+            ),
+        };
         if let Some(loc) = c.spans.get("sweep.waypoints") {
             c.error(
                 Section::Sweep,

@@ -13,6 +13,7 @@ use crate::spec::{Section, Spec, canonical};
 use super::experiment::Experiment;
 use super::lock::{Lock, Mode};
 use super::shard::Shard;
+use crate::world::Worlds;
 
 /// The names srl writes at the top of a sweep directory.
 pub const SWEEP_FILES: [&str; 13] = [
@@ -231,29 +232,35 @@ impl SweepDir {
     }
 
     /// The spec recorded in the directory, if there is one.
-    pub fn recorded_spec(&self) -> Result<Option<Spec>> {
+    pub fn recorded_spec(&self, worlds: &Worlds) -> Result<Option<Spec>> {
         let path = self.spec_path();
         if !path.exists() {
             return Ok(None);
         }
-        Ok(Some(Spec::from_file(&path, &Section::ALL, &[])?))
+        let spec_worlds = worlds.spec_worlds();
+        Ok(Some(Spec::from_file_with(
+            &path,
+            &Section::ALL,
+            &[],
+            &spec_worlds,
+        )?))
     }
 
-    /// The experiment recorded in the directory.
-    pub fn recorded_experiment(&self) -> Result<Experiment> {
-        let spec = self.recorded_spec()?.ok_or_else(|| {
+    /// The experiment recorded in the directory, of a task of one of `worlds`.
+    pub fn recorded_experiment(&self, worlds: &Worlds) -> Result<Experiment> {
+        let spec = self.recorded_spec(worlds)?.ok_or_else(|| {
             Error::Input(format!(
                 "{}: no spec.toml; is this a sweep directory?",
                 self.root.display()
             ))
         })?;
-        Ok(Experiment::new(spec)?)
+        Ok(Experiment::new_in(spec, worlds)?)
     }
 
     /// Checks that the recorded spec (if any) runs the same experiment as `spec`; returns
     /// whether one is recorded.
-    pub fn check_recorded(&self, spec: &Spec) -> Result<bool> {
-        let Some(old) = self.recorded_spec()? else {
+    pub fn check_recorded(&self, spec: &Spec, worlds: &Worlds) -> Result<bool> {
+        let Some(old) = self.recorded_spec(worlds)? else {
             return Ok(false);
         };
         if canonical::encode(&old) != canonical::encode(spec) {

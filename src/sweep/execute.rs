@@ -10,8 +10,9 @@ use std::time::{Duration, Instant};
 use crate::error::{Error, Result};
 use crate::spec::canonical;
 
-use super::experiment::{Experiment, FinishedRun};
+use super::experiment::Experiment;
 use super::ledger::{LedgerEntry, LedgerWriter};
+use crate::world::FinishedRun;
 
 /// How a caller stops an execution: `stop` starts no new run (the runs in flight finish and are
 /// written); `abandon` also drops the runs in flight at their next episode. The workers read
@@ -208,8 +209,7 @@ pub fn execute(
     };
     // Every thread of the pool is a worker, started at once (a broadcast, not jobs to steal):
     // it trains its runs in lanes, taking the next pending run whenever a lane is free.
-    let cartpole = experiment.cartpole_trainings();
-    let grid = experiment.grid_trainings();
+    let columns = experiment.columns();
     let cursor = CacheLine(AtomicUsize::new(0));
     pool.broadcast(|context| {
         let worker = Worker::new();
@@ -225,18 +225,14 @@ pub fn execute(
             let steps = run.record.total_steps;
             // Serialised apart: the ledger's lock is held only for the write.
             let entry = LedgerEntry::new(&hash, run);
-            let flush = worker.queue(&entry.to_line(), steps);
+            let flush = worker.queue(&entry.to_line(columns), steps);
             on_event(context.index(), WorkerEvent::Finished(entry));
             if flush {
                 worker.flush(&append);
                 worker.publish(&counters, on_progress);
             }
         };
-        if experiment.is_cartpole() {
-            experiment.run_lanes(&cartpole, &mut next, &flags.abandon, &mut done_one);
-        } else {
-            experiment.run_grid_lanes(&grid, &mut next, &flags.abandon, &mut done_one);
-        }
+        experiment.run_lanes(&mut next, &flags.abandon, &mut done_one);
         // Whatever stopped it, the queued lines go in; runs dropped (abandoned, or their write
         // failed) are no longer in flight.
         worker.flush(&append);

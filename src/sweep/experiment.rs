@@ -1,69 +1,17 @@
-//! The experiment: a validated spec, its cells and its world, built once, and how any replicate
-//! of any cell is computed — in a sweep, by `train`, and by the report when it replays a run
-//! for a figure.
+//! The experiment: a validated spec, its cells and its world, prepared once, and how any
+//! replicate of any cell is computed — in a sweep, by `train`, and by `validate`'s calibration.
+//! What is computed is the world's ([`crate::world::Prepared`]); the experiment lays the runs
+//! out and dispatches.
 
-use std::collections::BTreeMap;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
 
-use crate::agent::rule::QLearning;
-use crate::agent::{AgentParams, QTable};
-use crate::control::lq::LqController;
-use crate::env::boxes::{Boxes, BoxesPreset};
-use crate::env::gridworld::GridWorld;
 use crate::error::Diagnostics;
-use crate::seed::{RunSeeds, stable_key};
-use crate::spec::{Spec, Task};
-use crate::train::grid::lanes::{GridLaneControl, GridLaneRun, run_grid_lanes};
-use crate::train::lanes::{LaneControl, LaneRun, run_lanes};
-use crate::train::{
-    CartPoleEpisode, CartPoleOutcome, CartPoleTask, CartPoleTraining, GridEpisode, GridOutcome,
-    GridTraining,
+use crate::seed::RunSeeds;
+use crate::spec::{Cell, Spec, expand};
+use crate::world::{
+    Column, CurveInfo, CurveLayout, FinishedRun, Prepared, RunSpace, World, Worlds,
 };
-
-use super::cell::{Cell, expand};
-use super::curve::{CurveAccumulator, CurveLayout};
-use super::record::{CartPoleRecord, CurveMetric, RunRecord};
-
-/// The world every cell of an experiment trains in, prepared once.
-#[derive(Debug, Clone)]
-pub enum World {
-    /// The grid world and the advice table of every waypoint set.
-    Grid {
-        /// The MDP.
-        world: GridWorld,
-        /// Per-state advice of each waypoint set, by name.
-        advice: BTreeMap<String, Vec<u8>>,
-    },
-    /// The cart-pole, its discretisations and the LQ supervisor.
-    CartPole {
-        /// Which task.
-        task: CartPoleTask,
-        /// The boxes of each layout the cells use.
-        boxes: BTreeMap<BoxesPreset, Boxes>,
-        /// The LQ controller designed for the spec's cart-pole and weights.
-        lq: LqController,
-    },
-}
-
-/// One episode as a replay reports it.
-#[derive(Debug, Clone, Copy)]
-pub enum Episode<'a> {
-    /// A grid-world episode.
-    Grid(&'a GridEpisode),
-    /// A cart-pole episode.
-    CartPole(&'a CartPoleEpisode),
-}
-
-/// A replayed run: its metrics and, for the cart-pole, the learned Q-table.
-#[derive(Debug, Clone)]
-pub struct Replay {
-    /// The metrics, as in `runs.csv`.
-    pub record: RunRecord,
-    /// The final cart-pole Q-table (the greedy policy the tests use).
-    pub policy: Option<QTable<3>>,
-    /// Cart-pole: θ (degrees) and x (m) after the 75°/s impulse, state by state.
-    pub impulse_trace: Option<Vec<(f32, f32)>>,
-}
 
 /// How many replicates each cell runs: a sweep's plan. Every cell runs replicates
 /// 0..replicates(cell), so a plan is a count per cell.
@@ -106,29 +54,25 @@ impl Plan {
     }
 }
 
-/// A finished sweep run: its metrics and block-mean learning curves.
-#[derive(Debug, Clone, PartialEq)]
-pub struct FinishedRun {
-    /// The metrics.
-    pub record: RunRecord,
-    /// One curve of block sums per curve metric of the task.
-    pub curves: Vec<Vec<u64>>,
-    /// Cart-pole: θ (degrees) and x (m) after the 75°/s impulse, state by state.
-    pub impulse_trace: Option<Vec<(f32, f32)>>,
-}
-
 /// Everything a sweep needs to run any replicate of any cell.
 #[derive(Debug, Clone)]
 pub struct Experiment {
     spec: Spec,
     cells: Vec<Cell>,
-    world: World,
+    world: Arc<dyn Prepared>,
 }
 
 impl Experiment {
-    /// Prepares the cells and the world of `spec`, checking what needs the whole experiment:
-    /// the LQ design (cart-pole) and the run-count limit, each reported at its place in the spec.
+    /// Prepares the cells and the world of `spec` among the built-in worlds (see
+    /// [`Experiment::new_in`]).
     pub fn new(spec: Spec) -> Result<Experiment, Diagnostics> {
+        Experiment::new_in(spec, &Worlds::builtin())
+    }
+
+    /// Prepares the cells and the world of `spec`, a spec of a task of one of `worlds`,
+    /// checking what needs the whole experiment: the world's own checks (the cart-pole's LQ
+    /// design) and the run-count limit, each reported at its place in the spec.
+    pub fn new_in(spec: Spec, worlds: &Worlds) -> Result<Experiment, Diagnostics> {
         let cells = expand(&spec);
         let width = spec
             .sequential
@@ -144,36 +88,30 @@ impl Experiment {
                 ),
             )));
         }
-        let world = match spec.task.cartpole() {
-            None => {
-                let map = spec.gridworld.map.clone();
-                let advice = spec
-                    .waypoint_sets
-                    .iter()
-                    .filter_map(|(name, set)| {
-                        set.advice_table(&map).ok().map(|t| (name.clone(), t))
-                    })
-                    .collect();
-                World::Grid {
-                    world: GridWorld::new(map),
-                    advice,
-                }
-            }
-            Some(task) => {
-                let design = spec.lq_design()?;
-                let boxes = cells
-                    .iter()
-                    .filter_map(|c| c.boxes)
-                    .map(|b| (b, spec.cartpole.boxes(b)))
-                    .collect();
-                World::CartPole {
-                    task,
-                    boxes,
-                    lq: LqController::new(&design, spec.cartpole.params.force_magnitude),
-                }
-            }
-        };
+        let world: Arc<dyn World> = worlds.of(spec.task);
+        let world = Arc::from(world.prepare(&spec, &cells)?);
         Ok(Experiment { spec, cells, world })
+    }
+
+    /// The world, prepared.
+    pub fn world(&self) -> &dyn Prepared {
+        self.world.as_ref()
+    }
+
+    /// The world as its own type (e.g. [`crate::world::grid::Grid`], to build one cell's
+    /// training); `None` when the experiment is of another world.
+    pub fn world_as<T: Prepared>(&self) -> Option<&T> {
+        let world: &dyn std::any::Any = self.world.as_ref();
+        world.downcast_ref()
+    }
+
+    /// What every run shares: the spec, the cells and the layout of run ids.
+    pub fn runs(&self) -> RunSpace<'_> {
+        RunSpace {
+            spec: &self.spec,
+            cells: &self.cells,
+            width: self.width(),
+        }
     }
 
     /// The spec.
@@ -184,16 +122,6 @@ impl Experiment {
     /// The cells, in order.
     pub fn cells(&self) -> &[Cell] {
         &self.cells
-    }
-
-    /// Whether the world is the cart-pole.
-    pub fn is_cartpole(&self) -> bool {
-        matches!(self.world, World::CartPole { .. })
-    }
-
-    /// The world.
-    pub fn world(&self) -> &World {
-        &self.world
     }
 
     /// Runs of the spec's `replicates` per cell: the whole sweep, or the pilot of sequential
@@ -226,7 +154,7 @@ impl Experiment {
 
     /// The run id of replicate `replicate` of `cell` (cell-major: the order of runs.csv).
     pub fn run_id(&self, cell: &Cell, replicate: u32) -> u64 {
-        cell.id as u64 * u64::from(self.width()) + u64::from(replicate)
+        self.runs().run_id(cell, replicate)
     }
 
     /// The position of a run in the schedule, replicate-major (replicate 0 of every cell, then
@@ -257,410 +185,67 @@ impl Experiment {
 
     /// The seeds of replicate `replicate` of `cell`.
     pub fn seeds(&self, cell: &Cell, replicate: u32) -> RunSeeds {
-        RunSeeds::derive(
-            self.spec.seed,
-            u64::from(replicate),
-            stable_key(&cell.key_text(self.spec.task)),
-        )
+        self.runs().seeds(cell, replicate)
     }
 
-    /// The learning-curve metrics of this task, in `curves.csv` order.
-    pub fn curve_metrics(&self) -> &'static [CurveMetric] {
-        match self.spec.task {
-            Task::Gridworld => &[CurveMetric::Steps],
-            _ => &[
-                CurveMetric::EvalScore,
-                CurveMetric::StepsUpright,
-                CurveMetric::LongestUpright,
-            ],
-        }
+    /// The learning curves of the world, in `curves.csv` order.
+    pub fn curve_metrics(&self) -> &'static [CurveInfo] {
+        self.world.curves()
     }
 
-    /// The block layout of `metric`'s curve.
-    pub fn curve_layout(&self, metric: CurveMetric) -> CurveLayout {
-        let spec = &self.spec;
-        match (metric.per_evaluation(), spec.task.cartpole()) {
-            (true, Some(task)) => {
-                let every = spec.cartpole_eval_every(task);
-                CurveLayout::of_items(
-                    spec.episodes / every,
-                    spec.curve_points,
-                    every,
-                    spec.cartpole.eval_starts,
-                )
-            }
-            _ => CurveLayout::new(spec.episodes, spec.curve_points),
-        }
+    /// The block layout of curve `curve` (an index into [`Self::curve_metrics`]).
+    pub fn curve_layout(&self, curve: usize) -> CurveLayout {
+        self.world.curve_layout(curve)
+    }
+
+    /// The world's columns of a run record.
+    pub fn columns(&self) -> &'static [Column] {
+        self.world.columns()
     }
 
     /// The horizon of `e_conv` in episodes: the budget for the grid world, the last evaluation
     /// that can start a window of 10 for the cart-pole (docs/method.md §4).
     pub fn conv_horizon(&self) -> u32 {
-        match self.cells.first().and_then(|c| self.cartpole_training(c)) {
-            Some(t) => t.conv_horizon(),
-            None => self.spec.episodes,
-        }
+        self.world.conv_horizon()
     }
 
-    /// The learning rule every cell follows.
-    fn rule(&self) -> QLearning {
-        QLearning {
-            bootstrap: self.spec.agent.bootstrap,
-        }
-    }
-
-    fn agent(&self, cell: &Cell) -> AgentParams {
-        AgentParams {
-            alpha: cell.alpha,
-            gamma: cell.gamma,
-            epsilon: cell.epsilon,
-            q_init: self.spec.agent.params.q_init,
-        }
-    }
-
-    /// The grid-world training of `cell`.
-    pub fn grid_training(&self, cell: &Cell) -> Option<GridTraining<'_>> {
-        let World::Grid { world, advice } = &self.world else {
-            return None;
-        };
-        let advice: &[u8] = match &cell.waypoints {
-            Some(name) if !cell.is_baseline() => advice.get(name).map_or(&[], Vec::as_slice),
-            _ => &[],
-        };
-        let g = &self.spec.gridworld;
-        Some(GridTraining {
-            world,
-            advice,
-            agent: self.agent(cell),
-            supervisor_fraction: cell.supervisor_fraction,
-            episodes: self.spec.episodes,
-            max_steps: g.max_steps,
-            eval_max_steps: g.eval_max_steps,
-            rule: self.rule(),
-            advice_episodes: cell.advice_episodes,
-            streams: Default::default(),
-            evaluation_shortcuts: true,
-        })
-    }
-
-    /// The cart-pole training of `cell`.
-    pub fn cartpole_training(&self, cell: &Cell) -> Option<CartPoleTraining<'_>> {
-        let World::CartPole { task, boxes, lq } = &self.world else {
-            return None;
-        };
-        let cp = &self.spec.cartpole;
-        Some(CartPoleTraining {
-            params: cp.params,
-            boxes: boxes.get(&cell.boxes.unwrap_or_default())?,
-            task: *task,
-            agent: self.agent(cell),
-            rule: self.rule(),
-            supervisor: if cell.is_baseline() { None } else { Some(*lq) },
-            supervisor_fraction: cell.supervisor_fraction,
-            lq: *lq,
-            episodes: self.spec.episodes,
-            max_steps: self.spec.cartpole_max_steps(*task),
-            eval_every: self.spec.cartpole_eval_every(*task),
-            eval_starts: cp.eval_starts,
-            advice_episodes: cell.advice_episodes,
-            start_theta_dot: cp.start_theta_dot_deg.to_radians(),
-        })
-    }
-
-    /// Trains replicate `replicate` of `cell` from its seeds, calling `on_episode` after every
-    /// episode: the one way a run is computed.
+    /// Trains replicate `replicate` of `cell` from its seeds, handing every episode's row to
+    /// `on_episode`: the one way a run is computed.
     pub fn replay(
         &self,
         cell: &Cell,
         replicate: u32,
-        on_episode: impl FnMut(Episode<'_>),
-    ) -> Replay {
-        self.replay_until(cell, replicate, &AtomicBool::new(false), on_episode)
+        mut on_episode: impl FnMut(&[String]),
+    ) -> FinishedRun {
+        self.world
+            .replay(
+                &self.runs(),
+                cell,
+                replicate,
+                &AtomicBool::new(false),
+                &mut on_episode,
+            )
             .expect("never abandoned")
-    }
-
-    /// [`Self::replay`], abandoned (`None`) within an episode of `abandon` being set.
-    pub fn replay_until(
-        &self,
-        cell: &Cell,
-        replicate: u32,
-        abandon: &AtomicBool,
-        mut on_episode: impl FnMut(Episode<'_>),
-    ) -> Option<Replay> {
-        let seeds = self.seeds(cell, replicate);
-        let record = self.blank_record(cell, replicate, &seeds);
-        if let Some(training) = self.grid_training(cell) {
-            let outcome = training.run_until(&seeds, abandon, |e| on_episode(Episode::Grid(e)))?;
-            return Some(grid_replay(record, outcome));
-        }
-        if let Some(training) = self.cartpole_training(cell) {
-            let (outcome, q) =
-                training.run_until(&seeds, abandon, |e| on_episode(Episode::CartPole(e)))?;
-            return Some(cartpole_replay(record, outcome, q));
-        }
-        Some(Replay {
-            record,
-            policy: None,
-            impulse_trace: None,
-        })
-    }
-
-    /// An empty record of replicate `replicate` of `cell`, its metrics to be filled in.
-    fn blank_record(&self, cell: &Cell, replicate: u32, seeds: &RunSeeds) -> RunRecord {
-        RunRecord {
-            run_id: self.run_id(cell, replicate),
-            cell_id: cell.id,
-            replicate,
-            seed: seeds.replicate,
-            episodes: self.spec.episodes,
-            e_conv: None,
-            e_find: None,
-            total_steps: 0,
-            cartpole: None,
-        }
-    }
-
-    /// Fresh block-sum accumulators, one per curve metric of the task.
-    fn curve_accumulators(&self) -> Vec<CurveAccumulator> {
-        self.curve_metrics()
-            .iter()
-            .map(|&m| CurveAccumulator::new(self.curve_layout(m)))
-            .collect()
     }
 
     /// Runs `run_id` as a sweep does: its metrics and its block-sum learning curves; `None` when
     /// `abandon` was set before it finished.
     pub fn run(&self, run_id: u64, abandon: &AtomicBool) -> Option<FinishedRun> {
-        let (cell, replicate) = self.locate(run_id);
-        let mut curves = self.curve_accumulators();
-        let replay = self.replay_until(cell, replicate, abandon, |episode| {
-            fold_episode(&mut curves, episode)
-        })?;
-        Some(FinishedRun {
-            record: replay.record,
-            curves: curves.into_iter().map(CurveAccumulator::finish).collect(),
-            impulse_trace: replay.impulse_trace,
-        })
+        let runs = self.runs();
+        let (cell, replicate) = runs.locate(run_id);
+        self.world
+            .replay(&runs, cell, replicate, abandon, &mut |_| {})
     }
 
-    /// The cart-pole training of every cell, in cell order (empty for the grid world).
-    pub fn cartpole_trainings(&self) -> Vec<CartPoleTraining<'_>> {
-        if !self.is_cartpole() {
-            return Vec::new();
-        }
-        // Indexed by cell id, so every cell must have its training (a skipped one would shift
-        // the rest onto the wrong cells).
-        self.cells
-            .iter()
-            .map(|cell| {
-                self.cartpole_training(cell)
-                    .expect("every cell of a cart-pole experiment has its boxes")
-            })
-            .collect()
-    }
-
-    /// The grid-world training of every cell, in cell order (empty for the cart-pole).
-    pub fn grid_trainings(&self) -> Vec<GridTraining<'_>> {
-        // Indexed by cell id, as the cart-pole's.
-        if self.is_cartpole() {
-            return Vec::new();
-        }
-        self.cells
-            .iter()
-            .map(|cell| {
-                self.grid_training(cell)
-                    .expect("every cell of a grid experiment has its training")
-            })
-            .collect()
-    }
-
-    /// Runs grid-world runs as [`Self::run`] does, in lanes ([`run_grid_lanes`], the same
-    /// results): each run id `next` hands out, until it hands out none, each finished run to
-    /// `done`. `trainings` is [`Self::grid_trainings`]. Returns `false` when `abandon` was set
-    /// (the runs in flight were dropped).
-    pub fn run_grid_lanes(
-        &self,
-        trainings: &[GridTraining<'_>],
-        next: &mut dyn FnMut() -> Option<u64>,
-        abandon: &AtomicBool,
-        done: &mut dyn FnMut(FinishedRun),
-    ) -> bool {
-        run_grid_lanes(&mut LaneRuns::new(self, trainings, next, abandon, done))
-    }
-
-    /// Runs cart-pole runs as [`Self::run`] does, [`LANES`](crate::env::lanes::LANES) at a time
-    /// in vector lanes ([`run_lanes`], the same results): each run id `next` hands out, until
-    /// it hands out none, each finished run to `done`. `trainings` is
-    /// [`Self::cartpole_trainings`]. Returns `false` when `abandon` was set (the runs in flight
-    /// were dropped).
+    /// Runs runs as [`Self::run`] does, several at a time in lanes (the same results): each
+    /// run id `next` hands out, until it hands out none, each finished run to `done`. Returns
+    /// `false` when `abandon` was set (the runs in flight were dropped).
     pub fn run_lanes(
         &self,
-        trainings: &[CartPoleTraining<'_>],
         next: &mut dyn FnMut() -> Option<u64>,
         abandon: &AtomicBool,
         done: &mut dyn FnMut(FinishedRun),
     ) -> bool {
-        run_lanes(&mut LaneRuns::new(self, trainings, next, abandon, done))
-    }
-}
-
-/// Folds one episode into a run's learning-curve accumulators.
-fn fold_episode(curves: &mut [CurveAccumulator], episode: Episode<'_>) {
-    match episode {
-        Episode::Grid(e) => curves[0].push(e.steps),
-        Episode::CartPole(e) => {
-            if let Some(evaluation) = e.evaluation {
-                curves[0].push(evaluation.successes);
-            }
-            curves[1].push(e.training.steps_upright);
-            curves[2].push(e.training.longest_upright);
-        }
-    }
-}
-
-/// The replay of a finished grid-world training: `record` with the outcome's metrics.
-fn grid_replay(mut record: RunRecord, outcome: GridOutcome) -> Replay {
-    record.e_conv = outcome.e_conv;
-    record.e_find = outcome.e_find;
-    record.total_steps = outcome.total_steps;
-    Replay {
-        record,
-        policy: None,
-        impulse_trace: None,
-    }
-}
-
-/// The replay of a finished cart-pole training: `record` with the outcome's metrics.
-fn cartpole_replay(mut record: RunRecord, outcome: CartPoleOutcome, q: QTable<3>) -> Replay {
-    record.e_conv = outcome.e_conv;
-    record.e_find = outcome.e_find;
-    record.total_steps = outcome.total_steps;
-    let b = &outcome.battery;
-    record.cartpole = Some(CartPoleRecord {
-        auc: outcome.auc,
-        final_score: outcome.final_score,
-        balance_steps: b.balance_steps,
-        impulse_failed: b.impulse.failed,
-        catch_steps: b.impulse.catch,
-        recovery_2deg: b.impulse.steps_2deg,
-        recovery_5deg: b.impulse.steps_5deg,
-        tolerance_pos: b.tolerance_pos,
-        tolerance_neg: b.tolerance_neg,
-        swingup_steps_upright: b.swingup_steps_upright,
-        entry_lq_command: outcome.entry_lq_command,
-    });
-    Replay {
-        record,
-        policy: Some(q),
-        impulse_trace: Some(outcome.impulse_trace),
-    }
-}
-
-/// The sweep's side of the lanes (of either world, trainings of type `T`): the runs to do,
-/// their curves while they run, and the caller's callbacks.
-struct LaneRuns<'e, 'c, T> {
-    experiment: &'e Experiment,
-    trainings: &'e [T],
-    next: &'c mut dyn FnMut() -> Option<u64>,
-    /// The curves of the runs in the lanes, by run id (as many as there are lanes, so a
-    /// search of a short list: the lookup is made after every episode).
-    curves: Vec<(u64, Vec<CurveAccumulator>)>,
-    abandon: &'c AtomicBool,
-    done: &'c mut dyn FnMut(FinishedRun),
-}
-
-impl<'e, 'c, T> LaneRuns<'e, 'c, T> {
-    fn new(
-        experiment: &'e Experiment,
-        trainings: &'e [T],
-        next: &'c mut dyn FnMut() -> Option<u64>,
-        abandon: &'c AtomicBool,
-        done: &'c mut dyn FnMut(FinishedRun),
-    ) -> Self {
-        LaneRuns {
-            experiment,
-            trainings,
-            next,
-            curves: Vec::new(),
-            abandon,
-            done,
-        }
-    }
-
-    /// The next run: its id, its cell's training and its seeds, its curves started.
-    fn next_run(&mut self) -> Option<(u64, &'e T, RunSeeds)> {
-        let id = (self.next)()?;
-        let e = self.experiment;
-        let (cell, replicate) = e.locate(id);
-        self.curves.push((id, e.curve_accumulators()));
-        Some((id, &self.trainings[cell.id], e.seeds(cell, replicate)))
-    }
-
-    fn abandoned(&self) -> bool {
-        self.abandon.load(Ordering::Relaxed)
-    }
-
-    fn episode(&mut self, run: u64, episode: Episode<'_>) {
-        let (_, curves) = self
-            .curves
-            .iter_mut()
-            .find(|(id, _)| *id == run)
-            .expect("a started run");
-        fold_episode(curves, episode);
-    }
-
-    /// Run `run` finished: `fill` completes its blank record; the replay goes to `done`.
-    fn finished(&mut self, run: u64, fill: impl FnOnce(RunRecord) -> Replay) {
-        let e = self.experiment;
-        let (cell, replicate) = e.locate(run);
-        let seeds = e.seeds(cell, replicate);
-        let replay = fill(e.blank_record(cell, replicate, &seeds));
-        let at = self
-            .curves
-            .iter()
-            .position(|(id, _)| *id == run)
-            .expect("a started run");
-        let (_, curves) = self.curves.swap_remove(at);
-        (self.done)(FinishedRun {
-            record: replay.record,
-            curves: curves.into_iter().map(CurveAccumulator::finish).collect(),
-            impulse_trace: replay.impulse_trace,
-        });
-    }
-}
-
-impl<'e, 'b> LaneControl<'e, 'b> for LaneRuns<'e, '_, CartPoleTraining<'b>> {
-    fn next_run(&mut self) -> Option<LaneRun<'e, 'b>> {
-        LaneRuns::next_run(self)
-    }
-
-    fn abandoned(&self) -> bool {
-        LaneRuns::abandoned(self)
-    }
-
-    fn episode(&mut self, run: u64, episode: &CartPoleEpisode) {
-        LaneRuns::episode(self, run, Episode::CartPole(episode));
-    }
-
-    fn finished(&mut self, run: u64, outcome: CartPoleOutcome, q: QTable<3>) {
-        LaneRuns::finished(self, run, |record| cartpole_replay(record, outcome, q));
-    }
-}
-
-impl<'e, 'b> GridLaneControl<'e, 'b> for LaneRuns<'e, '_, GridTraining<'b>> {
-    fn next_run(&mut self) -> Option<GridLaneRun<'e, 'b>> {
-        LaneRuns::next_run(self)
-    }
-
-    fn abandoned(&self) -> bool {
-        LaneRuns::abandoned(self)
-    }
-
-    fn episode(&mut self, run: u64, episode: &GridEpisode) {
-        LaneRuns::episode(self, run, Episode::Grid(episode));
-    }
-
-    fn finished(&mut self, run: u64, outcome: GridOutcome, _: &[[f64; 4]]) {
-        LaneRuns::finished(self, run, |record| grid_replay(record, outcome));
+        self.world.run_lanes(&self.runs(), next, abandon, done)
     }
 }

@@ -10,7 +10,6 @@ use serde_json::{Value, json};
 use crate::error::{Error, Result};
 use crate::files::write_atomic;
 use crate::format::utc_timestamp;
-use crate::named::Named;
 use crate::spec::canonical;
 
 use super::curve::BlockHistogram;
@@ -18,8 +17,8 @@ use super::dir::SweepDir;
 use super::experiment::{Experiment, Plan};
 use super::ledger::LedgerEntry;
 use super::lock::host_name;
-use super::outputs::{curves_csv, curves_runs_csv, impulse_csv, runs_csv};
-use super::record::RunRecord;
+use super::outputs::{curves_csv, curves_runs_csv, runs_csv, trace_csv};
+use crate::world::RunRecord;
 
 /// Timing of one invocation, for manifest.json.
 #[derive(Debug, Clone, Copy)]
@@ -103,12 +102,12 @@ fn merge_sums(into: &mut [Vec<BlockHistogram>], from: Vec<Vec<BlockHistogram>>) 
 }
 
 fn empty_histograms(experiment: &Experiment) -> Vec<Vec<BlockHistogram>> {
-    let metrics = experiment.curve_metrics();
+    let metrics = experiment.curve_metrics().len();
     experiment
         .cells()
         .iter()
-        .flat_map(|_| metrics.iter())
-        .map(|&m| vec![BlockHistogram::default(); experiment.curve_layout(m).blocks as usize])
+        .flat_map(|_| 0..metrics)
+        .map(|m| vec![BlockHistogram::default(); experiment.curve_layout(m).blocks as usize])
         .collect()
 }
 
@@ -193,7 +192,7 @@ impl Collection {
     /// Folds in one checked ledger entry whose curves were folded into a [`WorkerFold`]'s sums.
     fn add_folded(&mut self, entry: LedgerEntry) {
         let r = entry.record;
-        if let Some(trace) = entry.impulse {
+        if let Some(trace) = entry.trace {
             self.traces[r.cell_id].push(trace);
         }
         self.env_steps += r.total_steps;
@@ -307,12 +306,11 @@ pub fn finalize(
         curves.sort_by_key(|(r, _)| r.run_id);
         write("curves_runs.csv", &curves_runs_csv(experiment, curves)?)?;
     }
-    if experiment.spec().task.cartpole().is_some() {
+    if let Some(trace) = experiment.world().trace() {
         // Quantiles per step: the order in which the traces arrived does not matter.
-        let dt = experiment.spec().cartpole.params.dt;
         write(
-            "impulse.csv",
-            &impulse_csv(experiment, &collection.traces, dt)?,
+            trace.file,
+            &trace_csv(experiment, &trace, &collection.traces)?,
         )?;
     }
     write("manifest.json", pretty(manifest).as_bytes())
@@ -533,10 +531,10 @@ mod tests {
                 e_conv: None,
                 e_find: None,
                 total_steps: 1,
-                cartpole: None,
+                values: Vec::new(),
             },
             curves: vec![curve],
-            impulse: None,
+            trace: None,
         }
     }
 

@@ -10,28 +10,27 @@ use std::fs::File;
 use std::io::{BufRead, BufReader, Seek, Write};
 use std::path::{Path, PathBuf};
 
-use serde::{Deserialize, Serialize};
+use serde::ser::SerializeMap;
 
 use crate::error::{Diagnostic, Diagnostics, Error, Result};
 use crate::spec::canonical;
+use crate::world::record::RecordFields;
+use crate::world::{Column, FinishedRun, RunRecord};
 
-use super::experiment::{Experiment, FinishedRun};
-use super::record::RunRecord;
+use super::experiment::Experiment;
 use super::shard::Shard;
 
 /// One line of the ledger: a finished run's identity, metrics and block sums.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct LedgerEntry {
     /// The hash of the spec the run was computed for.
     pub spec_hash: String,
     /// The metrics (and the run's identity: run, cell, replicate, seed, episodes).
-    #[serde(flatten)]
     pub record: RunRecord,
-    /// One curve of block sums per curve metric.
+    /// One curve of block sums per curve of the world.
     pub curves: Vec<Vec<u64>>,
-    /// Cart-pole: θ (degrees) and x (m) after the 75°/s impulse, state by state.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub impulse: Option<Vec<(f32, f32)>>,
+    /// The world's per-run trace (the cart-pole's θ and x after the impulse), if it has one.
+    pub trace: Option<Vec<(f32, f32)>>,
 }
 
 impl LedgerEntry {
@@ -41,20 +40,87 @@ impl LedgerEntry {
             spec_hash: spec_hash.to_string(),
             record: run.record,
             curves: run.curves,
-            impulse: run.impulse_trace,
+            trace: run.trace,
         }
     }
 
-    /// The entry as one ledger line, newline included.
-    pub fn to_line(&self) -> String {
+    /// The entry as one ledger line, newline included: `spec_hash`, the record's fields (the
+    /// world's `columns` by name), `curves` and `trace`.
+    pub fn to_line(&self, columns: &[Column]) -> String {
+        struct Line<'e>(&'e LedgerEntry, &'e [Column]);
+        impl serde::Serialize for Line<'_> {
+            fn serialize<S: serde::Serializer>(
+                &self,
+                s: S,
+            ) -> std::result::Result<S::Ok, S::Error> {
+                let e = self.0;
+                let mut map = s.serialize_map(None)?;
+                map.serialize_entry("spec_hash", &e.spec_hash)?;
+                e.record.serialize_into(&mut map, self.1)?;
+                map.serialize_entry("curves", &e.curves)?;
+                if let Some(trace) = &e.trace {
+                    map.serialize_entry("trace", trace)?;
+                }
+                map.end()
+            }
+        }
         // Sized once for the record and a few bytes per number, rather than grown (and
         // copied) from serde_json's 128 bytes several times per run.
         let values: usize = self.curves.iter().map(Vec::len).sum();
-        let states = self.impulse.as_ref().map_or(0, Vec::len);
+        let states = self.trace.as_ref().map_or(0, Vec::len);
         let mut line = Vec::with_capacity(512 + 6 * values + 32 * states);
-        serde_json::to_writer(&mut line, self).expect("a ledger entry serialises");
+        serde_json::to_writer(&mut line, &Line(self, columns)).expect("a ledger entry serialises");
         line.push(b'\n');
         String::from_utf8(line).expect("serde_json writes UTF-8")
+    }
+
+    /// Reads one ledger line of a world whose records have `columns`. Lines of older srl, whose
+    /// cart-pole columns sit in a nested `cartpole` object and whose trace is `impulse`, read as
+    /// well.
+    pub fn parse(line: &str, columns: &[Column]) -> serde_json::Result<LedgerEntry> {
+        use serde::de::{self, DeserializeSeed, MapAccess, Visitor};
+        struct Seed<'c>(&'c [Column]);
+        impl<'de> DeserializeSeed<'de> for Seed<'_> {
+            type Value = LedgerEntry;
+            fn deserialize<D: de::Deserializer<'de>>(
+                self,
+                d: D,
+            ) -> std::result::Result<LedgerEntry, D::Error> {
+                d.deserialize_map(self)
+            }
+        }
+        impl<'de> Visitor<'de> for Seed<'_> {
+            type Value = LedgerEntry;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("a ledger record")
+            }
+            fn visit_map<A: MapAccess<'de>>(
+                self,
+                mut map: A,
+            ) -> std::result::Result<LedgerEntry, A::Error> {
+                let mut fields = RecordFields::new(self.0);
+                let (mut spec_hash, mut curves, mut trace) = (None, None, None);
+                while let Some(key) = map.next_key::<std::borrow::Cow<'de, str>>()? {
+                    match key.as_ref() {
+                        "spec_hash" => spec_hash = Some(map.next_value()?),
+                        "curves" => curves = Some(map.next_value()?),
+                        "trace" | "impulse" => trace = map.next_value()?,
+                        other => {
+                            if !fields.read(other, &mut map, self.0)? {
+                                return Err(de::Error::unknown_field(other, &[]));
+                            }
+                        }
+                    }
+                }
+                Ok(LedgerEntry {
+                    spec_hash: spec_hash.ok_or_else(|| de::Error::missing_field("spec_hash"))?,
+                    record: fields.finish(self.0).map_err(de::Error::custom)?,
+                    curves: curves.ok_or_else(|| de::Error::missing_field("curves"))?,
+                    trace,
+                })
+            }
+        }
+        Seed(columns).deserialize(&mut serde_json::Deserializer::from_str(line))
     }
 }
 
@@ -124,29 +190,37 @@ impl<'a> Expectation<'a> {
                 ));
             }
         }
-        if r.cartpole.is_some() != spec.task.cartpole().is_some() {
-            return Some("cartpole: the record's metrics are not of this spec's task".into());
+        if !r.fits(e.columns()) {
+            let names: Vec<&str> = e.columns().iter().map(|c| c.name).collect();
+            return Some(format!(
+                "the record's metrics are not those of task {} (its columns: {})",
+                spec.task.name(),
+                if names.is_empty() {
+                    "none beyond the common ones".to_string()
+                } else {
+                    names.join(", ")
+                }
+            ));
         }
-        let metrics = e.curve_metrics();
-        let shape_ok = entry.curves.len() == metrics.len()
+        let curves = e.curve_metrics().len();
+        let blocks = |c: usize| e.curve_layout(c).blocks as usize;
+        let shape_ok = entry.curves.len() == curves
             && entry
                 .curves
                 .iter()
-                .zip(metrics)
-                .all(|(c, &m)| c.len() == e.curve_layout(m).blocks as usize);
+                .enumerate()
+                .all(|(i, c)| c.len() == blocks(i));
         if !shape_ok {
             return Some(format!(
-                "curves: expected {} curves of {} blocks",
-                metrics.len(),
-                metrics
-                    .iter()
-                    .map(|&m| e.curve_layout(m).blocks.to_string())
+                "curves: expected {curves} curves of {} blocks",
+                (0..curves)
+                    .map(|c| blocks(c).to_string())
                     .collect::<Vec<_>>()
                     .join(", ")
             ));
         }
-        if entry.impulse.is_some() != spec.task.cartpole().is_some() {
-            return Some("impulse: the record's impulse trace does not match the task".into());
+        if entry.trace.is_some() != e.world().trace().is_some() {
+            return Some("trace: the record's trace does not match the task".into());
         }
         None
     }
@@ -196,7 +270,7 @@ pub fn scan(
         if line.trim().is_empty() {
             continue;
         }
-        let mut entry: LedgerEntry = serde_json::from_str(&line).map_err(|e| {
+        let mut entry = LedgerEntry::parse(&line, expect.experiment.columns()).map_err(|e| {
             at(
                 number,
                 e.column().max(1),
@@ -295,7 +369,38 @@ mod tests {
     use rand::{Rng, SeedableRng};
     use rand_xoshiro::Xoshiro256PlusPlus;
 
-    use crate::sweep::record::CartPoleRecord;
+    use super::*;
+    use crate::world::{ColumnKind, Value};
+
+    const COLUMNS: [Column; 2] = [
+        Column {
+            name: "auc",
+            kind: ColumnKind::Real,
+        },
+        Column {
+            name: "entry_lq_command",
+            kind: ColumnKind::OptionalReal,
+        },
+    ];
+
+    fn entry(x: f64) -> LedgerEntry {
+        LedgerEntry {
+            spec_hash: "h".into(),
+            record: RunRecord {
+                run_id: 3,
+                cell_id: 1,
+                replicate: 0,
+                seed: u64::MAX,
+                episodes: 7,
+                e_conv: None,
+                e_find: Some(4),
+                total_steps: 9,
+                values: vec![Value::Real(x), Value::OptionalReal(Some(x))],
+            },
+            curves: vec![vec![1, 2]],
+            trace: Some(vec![(0.5, -1.0)]),
+        }
+    }
 
     /// A merged sweep is byte-identical to an unsharded one only if every float survives the
     /// ledger's JSON exactly (serde_json's default parser is off by an ulp for some values,
@@ -312,15 +417,24 @@ mod tests {
             values.push((rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64 * 300.0);
         }
         for x in values {
-            let record = CartPoleRecord {
-                auc: x,
-                entry_lq_command: Some(x),
-                ..CartPoleRecord::default()
-            };
-            let text = serde_json::to_string(&record).unwrap();
-            let back: CartPoleRecord = serde_json::from_str(&text).unwrap();
-            assert_eq!(back.auc.to_bits(), x.to_bits(), "{text}");
-            assert_eq!(back.entry_lq_command.map(f64::to_bits), Some(x.to_bits()));
+            let line = entry(x).to_line(&COLUMNS);
+            let back = LedgerEntry::parse(&line, &COLUMNS).unwrap();
+            assert_eq!(back, entry(x), "{line}");
         }
+    }
+
+    #[test]
+    fn older_lines_with_the_nested_cartpole_object_read_as_well() {
+        let old = r#"{"spec_hash":"h","run_id":3,"cell_id":1,"replicate":0,"seed":18446744073709551615,"episodes":7,"e_conv":null,"e_find":4,"total_steps":9,"cartpole":{"auc":0.5,"entry_lq_command":0.5},"curves":[[1,2]],"impulse":[[0.5,-1.0]]}"#;
+        assert_eq!(LedgerEntry::parse(old, &COLUMNS).unwrap(), entry(0.5));
+        let grid = r#"{"spec_hash":"h","run_id":3,"cell_id":1,"replicate":0,"seed":1,"episodes":7,"e_conv":null,"e_find":4,"total_steps":9,"cartpole":null,"curves":[[1,2]]}"#;
+        let e = LedgerEntry::parse(grid, &[]).unwrap();
+        assert!(e.record.values.is_empty() && e.trace.is_none());
+        let line = entry(0.5).to_line(&COLUMNS);
+        assert!(
+            line.contains(r#""auc":0.5"#) && line.ends_with("]]}\n"),
+            "{line}"
+        );
+        assert!(LedgerEntry::parse(r#"{"spec_hash":"h","bogus":1}"#, &COLUMNS).is_err());
     }
 }

@@ -1,16 +1,17 @@
-//! The sweep's tables: `runs.csv`, `curves.csv` and the long-format per-run curves. Everything
-//! is written in run order from sorted records, so the bytes never depend on thread count,
-//! shards or resumes.
+//! The sweep's tables: `runs.csv`, `curves.csv`, the long-format per-run curves and the world's
+//! trace file. Everything is written in run order from sorted records, so the bytes never
+//! depend on thread count, shards or resumes. The columns of `runs.csv` come from the record's
+//! one declaration ([`crate::world::record`]).
 
 use crate::error::Result;
-use crate::format::{csv_bytes, num, opt};
+use crate::format::{csv_bytes, num};
 use crate::named::Named;
-use crate::spec::{Axis, Spec, Task};
+use crate::spec::{Axis, Cell, Spec, Task};
+use crate::world::record::RUN_COLUMNS;
+use crate::world::{RunRecord, TraceInfo};
 
-use super::cell::Cell;
 use super::curve::BlockHistogram;
 use super::experiment::Experiment;
-use super::record::RunRecord;
 
 /// The values of a cell of `spec` as CSV fields, in [`Axis::for_task`] order.
 pub fn cell_fields(spec: &Spec, cell: &Cell) -> Vec<String> {
@@ -30,38 +31,13 @@ pub fn axis_columns(task: Task) -> impl Iterator<Item = &'static str> {
     Axis::for_task(task).iter().map(|a| a.name())
 }
 
-/// The columns of `runs.csv` for grid-world and cart-pole sweeps.
-const RUN_COLUMNS: [&str; 7] = [
-    "replicate",
-    "seed",
-    "episodes",
-    "converged",
-    "e_conv",
-    "e_find",
-    "total_steps",
-];
-const CARTPOLE_COLUMNS: [&str; 11] = [
-    "auc",
-    "final_score",
-    "balance_steps",
-    "impulse_failed",
-    "catch_steps",
-    "recovery_2deg",
-    "recovery_5deg",
-    "tolerance_pos",
-    "tolerance_neg",
-    "swingup_steps_upright",
-    "entry_lq_command",
-];
-
-/// The header of `runs.csv`.
+/// The header of `runs.csv`: the run and its cell, the cell's parameters, the common
+/// columns, then the world's.
 pub fn runs_header(experiment: &Experiment) -> Vec<&'static str> {
     let mut header: Vec<&str> = vec!["run_id", "cell_id", "task"];
     header.extend(axis_columns(experiment.spec().task));
     header.extend(RUN_COLUMNS);
-    if experiment.spec().task.cartpole().is_some() {
-        header.extend(CARTPOLE_COLUMNS);
-    }
+    header.extend(experiment.columns().iter().map(|c| c.name));
     header
 }
 
@@ -77,30 +53,7 @@ pub fn run_row(experiment: &Experiment, r: &RunRecord) -> Vec<String> {
         experiment.spec(),
         &experiment.cells()[r.cell_id],
     ));
-    row.extend([
-        r.replicate.to_string(),
-        r.seed.to_string(),
-        r.episodes.to_string(),
-        u8::from(r.e_conv.is_some()).to_string(),
-        opt(r.e_conv),
-        opt(r.e_find),
-        r.total_steps.to_string(),
-    ]);
-    if let Some(c) = &r.cartpole {
-        row.extend([
-            num(c.auc),
-            num(c.final_score),
-            num(c.balance_steps),
-            u8::from(c.impulse_failed).to_string(),
-            opt(c.catch_steps),
-            opt(c.recovery_2deg),
-            opt(c.recovery_5deg),
-            c.tolerance_pos.to_string(),
-            c.tolerance_neg.to_string(),
-            c.swingup_steps_upright.to_string(),
-            c.entry_lq_command.map_or(String::new(), num),
-        ]);
-    }
+    row.extend(r.fields());
     row
 }
 
@@ -139,8 +92,8 @@ pub fn curves_csv(experiment: &Experiment, histograms: &[Vec<BlockHistogram>]) -
     ]);
     let mut rows = Vec::new();
     for cell in experiment.cells() {
-        for (m, &metric) in metrics.iter().enumerate() {
-            let layout = experiment.curve_layout(metric);
+        for (m, metric) in metrics.iter().enumerate() {
+            let layout = experiment.curve_layout(m);
             for b in 0..layout.blocks {
                 let blocks = &histograms[cell.id * metrics.len() + m];
                 let Some(s) = blocks[b as usize].summary(layout.len_of(b), CURVE_CONFIDENCE) else {
@@ -150,7 +103,7 @@ pub fn curves_csv(experiment: &Experiment, histograms: &[Vec<BlockHistogram>]) -
                 let mut row = vec![cell.id.to_string()];
                 row.extend(cell_fields(experiment.spec(), cell));
                 row.extend([
-                    metric.name().to_string(),
+                    metric.name.to_string(),
                     b.to_string(),
                     first.to_string(),
                     last.to_string(),
@@ -188,8 +141,8 @@ pub fn curves_runs_csv(
     ];
     let mut rows = Vec::new();
     for (record, curves) in runs {
-        for (m, &metric) in metrics.iter().enumerate() {
-            let layout = experiment.curve_layout(metric);
+        for (m, metric) in metrics.iter().enumerate() {
+            let layout = experiment.curve_layout(m);
             for (b, &sum) in curves.get(m).into_iter().flatten().enumerate() {
                 let b = b as u32;
                 let (first, last) = layout.episodes_of(b);
@@ -197,7 +150,7 @@ pub fn curves_runs_csv(
                     record.run_id.to_string(),
                     record.cell_id.to_string(),
                     record.replicate.to_string(),
-                    metric.name().to_string(),
+                    metric.name.to_string(),
                     b.to_string(),
                     first.to_string(),
                     last.to_string(),
@@ -209,64 +162,56 @@ pub fn curves_runs_csv(
     csv_bytes(&header, rows)
 }
 
-/// The bytes of `impulse.csv` (cart-pole): per cell and step after the 75°/s impulse, the
-/// median and quartiles over the runs' final greedy policies of θ (degrees) and x (m). A run
-/// that failed keeps its last state (past 15°) from then on; `alive` counts the runs that had
-/// not failed by that step. `traces[cell]` holds the cell's runs' traces.
-pub fn impulse_csv(
+/// The bytes of the world's trace file (the cart-pole's `impulse.csv`): per cell and step, the
+/// median and quartiles over the runs of each of the trace's two series. A run whose trace
+/// ended early (a failure) keeps its last state from then on; `alive` counts the runs whose
+/// trace had not ended by that step. `traces[cell]` holds the cell's runs' traces.
+pub fn trace_csv(
     experiment: &Experiment,
+    trace: &TraceInfo,
     traces: &[Vec<Vec<(f32, f32)>>],
-    dt: f64,
 ) -> Result<Vec<u8>> {
     let task = experiment.spec().task;
-    let mut header: Vec<&str> = vec!["cell_id"];
-    header.extend(axis_columns(task));
-    header.extend([
-        "step",
-        "t",
-        "n",
-        "alive",
-        "theta_median",
-        "theta_q1",
-        "theta_q3",
-        "x_median",
-        "x_q1",
-        "x_q3",
-    ]);
-    let steps = crate::control::recovery::RECOVERY_STEPS;
+    let mut header: Vec<String> = vec!["cell_id".into()];
+    header.extend(axis_columns(task).map(String::from));
+    header.extend(["step", "t", "n", "alive"].map(String::from));
+    for series in trace.series {
+        header.extend(["median", "q1", "q3"].map(|q| format!("{series}_{q}")));
+    }
+    let steps = trace.steps;
     let mut rows = Vec::new();
     for (cell, runs) in experiment.cells().iter().zip(traces) {
         if runs.is_empty() {
             continue;
         }
         for k in 0..=steps {
-            let mut theta = Vec::with_capacity(runs.len());
-            let mut x = Vec::with_capacity(runs.len());
+            let mut first = Vec::with_capacity(runs.len());
+            let mut second = Vec::with_capacity(runs.len());
             let mut alive = 0;
-            for trace in runs {
-                let Some(&(th, xx)) = trace.get(k).or(trace.last()) else {
+            for run in runs {
+                let Some(&(a, b)) = run.get(k).or(run.last()) else {
                     continue;
                 };
-                alive += usize::from(k + 1 < trace.len() || trace.len() == steps + 1);
-                theta.push(f64::from(th));
-                x.push(f64::from(xx));
+                alive += usize::from(k + 1 < run.len() || run.len() == steps + 1);
+                first.push(f64::from(a));
+                second.push(f64::from(b));
             }
-            theta.sort_by(f64::total_cmp);
-            x.sort_by(f64::total_cmp);
+            first.sort_by(f64::total_cmp);
+            second.sort_by(f64::total_cmp);
             let q = |v: &[f64], p: f64| num(crate::stats::quantile(v, p));
             let mut row = vec![cell.id.to_string()];
             row.extend(cell_fields(experiment.spec(), cell));
             row.extend([
                 k.to_string(),
-                num(k as f64 * dt),
-                theta.len().to_string(),
+                num(k as f64 * trace.dt),
+                first.len().to_string(),
                 alive.to_string(),
-                q(&theta, 0.5),
-                q(&theta, 0.25),
-                q(&theta, 0.75),
-                q(&x, 0.5),
-                q(&x, 0.25),
-                q(&x, 0.75),
+                q(&first, 0.5),
+                q(&first, 0.25),
+                q(&first, 0.75),
+                q(&second, 0.5),
+                q(&second, 0.25),
+                q(&second, 0.75),
             ]);
             rows.push(row);
         }

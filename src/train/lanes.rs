@@ -14,7 +14,7 @@ use super::cartpole::{
     CartPoleEpisode, CartPoleEpisodeStats, CartPoleLearner, CartPoleOutcome, CartPoleTraining,
     Evaluation, Scores, Transition,
 };
-use crate::agent::policy::{AdviceMode, Fraction, choose, greedy_first};
+use crate::agent::policy::{AdviceMode, Fraction, choose};
 use crate::agent::rule::{NextState, QLearning, Rule, target, update};
 use crate::agent::{Chance, QTable};
 use crate::env::boxes::Boxes;
@@ -278,7 +278,7 @@ impl<'t, 'a: 't, L: Lanes, R: Rule> Group<'t, 'a, L, R> {
             &mut half.supervise,
         );
         let mut action = [0u64; 4];
-        L::U::select(training, choice.action, greedy_first::<L, 3>(&q)).store(&mut action[..width]);
+        L::U::select(training, choice.action, choice.first).store(&mut action[..width]);
         let follow = choice.follow.bits();
         for (j, lane) in lanes.iter_mut().enumerate() {
             let i = h * width + j;

@@ -33,7 +33,7 @@ pub type GridLaneRun<'t, 'a, R = QLearning> = (u64, &'t GridTraining<'a, R>, Run
 pub const LANES: usize = GROUPS * 4;
 
 /// Groups of four lanes ticked in turn.
-const GROUPS: usize = 1;
+const GROUPS: usize = 2;
 
 /// What the lanes ask for and report while they run.
 pub trait GridLaneControl<'t, 'a, R: Rule = QLearning> {
@@ -484,7 +484,7 @@ impl<'t, 'a, L: Lanes, const N: usize, R: Rule> Group<'t, 'a, L, N, R> {
         let advice = L::U::from_fn(|l| advice[l]);
         let advised = !advice.equal(L::U::splat(u64::from(NO_ADVICE)));
         let q = L::columns(&rows);
-        let chosen = choose::<L, N_ACTIONS>(
+        let choice = choose::<L, N_ACTIONS>(
             &q,
             // Every lane chooses: an idle lane's draws are forgotten when it starts a run.
             L::M::splat(true),
@@ -494,8 +494,8 @@ impl<'t, 'a, L: Lanes, const N: usize, R: Rule> Group<'t, 'a, L, N, R> {
             self.epsilon,
             &mut self.explore,
             &mut self.supervise,
-        )
-        .taken(advice);
+        );
+        let chosen = choice.taken(advice);
         let mut action = [0u64; N];
         chosen.store(&mut action);
 
@@ -545,9 +545,8 @@ impl<'t, 'a, L: Lanes, const N: usize, R: Rule> Group<'t, 'a, L, N, R> {
             let updated: [L::F; N_ACTIONS] = std::array::from_fn(|a| {
                 L::F::select(chosen.equal(L::U::splat(a as u64)), new, q[a])
             });
-            let before = greedy_first::<L, N_ACTIONS>(&q);
             let after = greedy_first::<L, N_ACTIONS>(&updated);
-            changed = (!before.equal(after)).bits() & watched;
+            changed = (!choice.first.equal(after)).bits() & watched;
         }
         self.steps = self.steps.add(L::U::splat(1));
         self.returns = self.returns + reward;

@@ -4,7 +4,8 @@ use std::fmt::Write as _;
 
 use crate::env::boxes::BoxesPreset;
 use crate::named::Named;
-use crate::spec::{Axis, Spec, Task};
+
+use super::{Axis, Spec, Task};
 
 /// One combination of swept values. A cell with `supervisor_fraction = 0` is an unsupervised
 /// baseline and has no waypoints.
@@ -126,6 +127,39 @@ impl Cell {
                 })
     }
 
+    /// A cell's name in tables: its parameters, waypoints quoted.
+    pub fn title(&self) -> String {
+        let mut s = format!(
+            "ε={} α={} γ={} f={}",
+            self.epsilon, self.alpha, self.gamma, self.supervisor_fraction
+        );
+        if let Some(w) = &self.waypoints {
+            let _ = write!(s, " waypoints `{w}`");
+        }
+        if let Some(k) = self.advice_episodes {
+            let _ = write!(s, " advice for {k} episodes");
+        }
+        if let Some(b) = self.boxes {
+            let _ = write!(s, " {b} boxes");
+        }
+        s
+    }
+
+    /// The shortest name of a cell, for legends: ε, f, waypoints, advice episodes, boxes.
+    pub fn short(&self) -> String {
+        let mut s = match &self.waypoints {
+            Some(w) => format!("ε={} f={} {w}", self.epsilon, self.supervisor_fraction),
+            None => format!("ε={} f={}", self.epsilon, self.supervisor_fraction),
+        };
+        if let Some(k) = self.advice_episodes {
+            let _ = write!(s, " K={k}");
+        }
+        if let Some(b) = self.boxes.filter(|b| *b != Default::default()) {
+            let _ = write!(s, " {b}");
+        }
+        s
+    }
+
     /// A short label for tables and legends, e.g. `ε=0.1 α=1 γ=0.95 f=1 paper`.
     pub fn label(&self) -> String {
         let mut s = format!(
@@ -164,20 +198,22 @@ pub fn expand(spec: &Spec) -> Vec<Cell> {
         || vec![spec.agent.advice_episodes],
         |v| v.iter().map(|&k| Some(k as u32)).collect(),
     );
-    let boxes: Vec<Option<BoxesPreset>> = match spec.task {
-        Task::Gridworld => vec![None],
-        _ => spec.axes.names(Axis::Boxes).map_or_else(
+    // The world-specific axes are those the task declares.
+    let has = |axis: Axis| Axis::for_task(spec.task).contains(&axis);
+    let boxes: Vec<Option<BoxesPreset>> = if has(Axis::Boxes) {
+        spec.axes.names(Axis::Boxes).map_or_else(
             || vec![Some(spec.cartpole.boxes)],
             |v| {
                 v.iter()
                     .map(|n| <BoxesPreset as Named>::from_name(n))
                     .collect()
             },
-        ),
+        )
+    } else {
+        vec![None]
     };
-    let waypoint_sets: Vec<Option<String>> = match spec.task {
-        Task::Gridworld => spec
-            .axes
+    let waypoint_sets: Vec<Option<String>> = if has(Axis::Waypoints) {
+        spec.axes
             .names(Axis::Waypoints)
             .map_or_else(
                 || vec![spec.gridworld.waypoints.clone()],
@@ -185,8 +221,9 @@ pub fn expand(spec: &Spec) -> Vec<Cell> {
             )
             .into_iter()
             .map(Some)
-            .collect(),
-        _ => vec![None],
+            .collect()
+    } else {
+        vec![None]
     };
     let mut cells: Vec<Cell> = Vec::new();
     let push = |cell: Cell, cells: &mut Vec<Cell>| {
@@ -270,7 +307,7 @@ mod tests {
         let s = spec("[sweep]\nsupervisor_fraction = [0.0, 1.0]\n");
         let cells = expand(&s);
         assert_eq!(
-            cells[1].key_text(Task::Gridworld),
+            cells[1].key_text(Task::GRIDWORLD),
             "task=gridworld;epsilon=0.1;alpha=1.0;gamma=0.95;supervisor_fraction=1.0;waypoints=paper"
         );
     }
