@@ -22,11 +22,11 @@ use srl::supervisor::NO_ADVICE;
 use srl::sweep::{Cell, Experiment};
 use srl::train::cartpole::CartPoleTraining;
 use srl::train::grid::GridTraining;
+use srl::world::Worlds;
+use srl::world::cartpole::CartPole;
+use srl::world::grid::Grid;
 
-// The command line itself, for `python -m srl` (the same code as the `srl-sweep` binary).
-#[path = "../../src/cli/mod.rs"]
-#[allow(dead_code)]
-mod cli;
+mod sweep;
 
 /// An experiment from a task and `KEY=VALUE` overrides (TOML values).
 fn experiment(task: &str, sets: &[String]) -> PyResult<Experiment> {
@@ -49,16 +49,28 @@ fn supervised(experiment: &Experiment) -> &Cell {
     cells.iter().find(|c| !c.is_baseline()).unwrap_or(&cells[0])
 }
 
+/// Whether `experiment` is of the cart-pole, else a `ValueError` naming `task`.
+fn require_cartpole(experiment: &Experiment, task: &str) -> PyResult<()> {
+    match experiment.world_as::<CartPole>() {
+        Some(_) => Ok(()),
+        None => Err(PyValueError::new_err(format!(
+            "{task:?} is not a cart-pole task"
+        ))),
+    }
+}
+
 fn cartpole(experiment: &Experiment) -> CartPoleTraining<'_> {
     experiment
-        .cartpole_training(supervised(experiment))
+        .world_as::<CartPole>()
         .expect("a cart-pole experiment")
+        .training(experiment.spec(), supervised(experiment))
 }
 
 fn grid(experiment: &Experiment) -> GridTraining<'_> {
     experiment
-        .grid_training(supervised(experiment))
+        .world_as::<Grid>()
         .expect("a grid-world experiment")
+        .training(experiment.spec(), supervised(experiment))
 }
 
 fn observe(s: &CartPoleState) -> [f64; 4] {
@@ -98,14 +110,7 @@ impl CartPoleCore {
     #[new]
     fn new(task: &str, sets: Vec<String>) -> PyResult<Self> {
         let experiment = experiment(task, &sets)?;
-        if experiment
-            .cartpole_training(&experiment.cells()[0])
-            .is_none()
-        {
-            return Err(PyValueError::new_err(format!(
-                "{task:?} is not a cart-pole task"
-            )));
-        }
+        require_cartpole(&experiment, task)?;
         Ok(CartPoleCore {
             experiment,
             state: CartPoleState::hanging(),
@@ -298,14 +303,7 @@ impl CartPoleBatch {
     #[pyo3(signature = (task, sets, num_envs, threads=1))]
     fn new(task: &str, sets: Vec<String>, num_envs: usize, threads: usize) -> PyResult<Self> {
         let experiment = experiment(task, &sets)?;
-        if experiment
-            .cartpole_training(&experiment.cells()[0])
-            .is_none()
-        {
-            return Err(PyValueError::new_err(format!(
-                "{task:?} is not a cart-pole task"
-            )));
-        }
+        require_cartpole(&experiment, task)?;
         let slot = Slot {
             state: CartPoleState::hanging(),
             steps: 0,
@@ -647,7 +645,7 @@ impl WaypointCore {
 /// Meant for its own process (`python -m srl`), since it installs signal handlers.
 #[pyfunction]
 fn main(py: Python<'_>, argv: Vec<String>) -> i32 {
-    py.detach(|| cli::main_with(argv))
+    i32::from(py.detach(|| srl::cli::main_with(argv, &Worlds::builtin())))
 }
 
 /// The steps per second of `n` cart-poles stepped `steps` times in Rust alone, the same loop
@@ -692,6 +690,7 @@ fn _srl(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<LqCore>()?;
     m.add_class::<WaypointCore>()?;
     m.add_function(wrap_pyfunction!(main, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::run_sweep, m)?)?;
     m.add_function(wrap_pyfunction!(rust_batch_rate, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

@@ -6,18 +6,19 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Dict, Optional, Union
 
+# The columns of the report's tables (summary, comparisons, curves), which are the same for
+# every world. runs.csv's columns, and so the world's own, come from manifest.json.
 _TEXT = {
     "task", "waypoints", "boxes", "role", "metric", "kind", "power_status", "estimator",
     "method", "parameters",
 }
 _INT = {
     "run_id", "cell_id", "baseline_id", "advice_episodes", "replicate", "episodes",
-    "converged", "total_steps", "impulse_failed", "swingup_steps_upright", "block",
-    "episode_first", "episode_last", "step", "n", "alive", "cell_a", "cell_b",
-    "seeds_for_80pct_power",
+    "converged", "total_steps", "block", "episode_first", "episode_last", "step", "n", "alive",
+    "cell_a", "cell_b", "seeds_for_80pct_power",
 }
 # Time-to-event values: integers, empty (<NA>) when censored.
-_EVENT = {"e_conv", "e_find", "catch_steps", "recovery_2deg", "recovery_5deg"}
+_EVENT = {"e_conv", "e_find"}
 
 
 def _dtype(column: str) -> str:
@@ -30,17 +31,32 @@ def _dtype(column: str) -> str:
     return "float64"
 
 
-def read_csv(path: Union[str, Path]):
+def runs_dtypes(dir: Union[str, Path]) -> Optional[Dict[str, str]]:
+    """The dtype of each column of a sweep's runs.csv, as the sweep recorded them
+    (`runs_columns` of manifest.json: the run record's schema, whatever the world); `None`
+    for a directory written by an srl that did not record them."""
+    manifest = Path(dir) / "manifest.json"
+    if not manifest.exists():
+        return None
+    columns = json.loads(manifest.read_text()).get("runs_columns")
+    if columns is None:
+        return None
+    return {c["name"]: c["dtype"] for c in columns}
+
+
+def read_csv(path: Union[str, Path], dtypes: Optional[Dict[str, str]] = None):
     """One of srl's CSV files with srl's dtypes: text as `string`, counts and episodes as
-    nullable `Int64` (censored values are <NA>), seeds as `UInt64`, the rest `float64`."""
+    nullable `Int64` (censored values are <NA>), seeds as `UInt64`, the rest `float64`;
+    `dtypes` names those of columns srl's report tables do not have (a world's own)."""
     import pandas as pd
 
     path = Path(path)
     with open(path, newline="") as f:
         header = f.readline().strip().split(",")
+    known = dtypes or {}
     return pd.read_csv(
         path,
-        dtype={c: _dtype(c) for c in header},
+        dtype={c: known.get(c) or _dtype(c) for c in header},
         keep_default_na=False,
         na_values=[""],
     )
@@ -76,15 +92,15 @@ def load(dir: Union[str, Path]) -> Results:
     if not spec.exists():
         raise FileNotFoundError(f"{root}: no spec.toml; is this a sweep directory?")
 
-    def table(name: str):
+    def table(name: str, dtypes: Optional[Dict[str, str]] = None):
         p = root / name
-        return read_csv(p) if p.exists() else None
+        return read_csv(p, dtypes) if p.exists() else None
 
     report = root / "report.json"
     return Results(
         dir=root,
         spec=spec.read_text(),
-        runs=table("runs.csv"),
+        runs=table("runs.csv", runs_dtypes(root)),
         curves=table("curves.csv"),
         summary=table("summary.csv"),
         comparisons=table("comparisons.csv"),

@@ -178,25 +178,14 @@ pub fn resolve_jobs(requested: Option<usize>) -> Result<usize> {
     Ok(std::thread::available_parallelism().map_or(1, |n| n.get()))
 }
 
-/// Reads a sweep spec of a task of one of `worlds`: every section, `task` required, `--set`
-/// overrides applied.
-pub fn load_sweep_spec(path: &Path, overrides: &[Override], worlds: &Worlds) -> Result<Spec> {
-    Ok(read_sweep_spec(path, overrides, worlds)?.0)
-}
-
-/// [`load_sweep_spec`], and the spec as run (its text with the overrides applied, recorded as
-/// the directory's `spec.toml`): the file is read once.
+/// Reads a sweep spec of a task of one of `worlds` once: every section, `task` required,
+/// `--set` overrides applied; with the text as run.
 pub fn read_sweep_spec(
     path: &Path,
     overrides: &[Override],
     worlds: &Worlds,
 ) -> Result<(Spec, String)> {
-    let text = Spec::read_text(path)?;
-    let spec = Spec::parse_with(&text, path, &Section::ALL, overrides, &worlds.spec_worlds())?;
-    spec.require_task()?;
-    let as_run = crate::spec::document::apply_overrides(&text, overrides)
-        .map_err(|e| Error::Input(format!("{}: {e}", path.display())))?;
-    Ok((spec, as_run))
+    Spec::read_sweep(path, overrides, &worlds.spec_worlds())
 }
 
 /// Reads only `sections` of an optional spec (defaults without one).

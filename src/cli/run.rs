@@ -91,15 +91,6 @@ pub fn run(args: &RunArgs, worlds: &Worlds) -> Result<()> {
             .unwrap_or_default();
         eprintln!("shard {}/{} (from {source})", s.k, s.n);
     }
-    if shard.is_some()
-        && let Some(seq) = &spec.sequential
-    {
-        return Err(Error::Input(format!(
-            "{}: sequential replication (sweep.target_halfwidth on {}) plans its second stage from every pilot run, which one shard does not have; run it without --shard",
-            args.spec.display(),
-            seq.metric
-        )));
-    }
     let jobs = super::resolve_jobs(args.jobs)?;
     let dir = SweepDir::for_spec(&spec, args.out.as_deref());
     let experiment = Experiment::new_in(spec, worlds)?;

@@ -108,7 +108,7 @@ fn json(args: &ValidateArgs, experiment: &Experiment) -> Result<()> {
 pub fn validate(args: &ValidateArgs, worlds: &Worlds) -> Result<()> {
     let overrides = super::run::overrides(&args.set)?;
     let experiment = Experiment::new_in(
-        super::load_sweep_spec(&args.spec, &overrides, worlds)?,
+        super::read_sweep_spec(&args.spec, &overrides, worlds)?.0,
         worlds,
     )?;
     if args.json {

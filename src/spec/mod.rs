@@ -266,6 +266,15 @@ impl Axis {
         }
     }
 
+    /// The pandas dtype its `runs.csv` column reads back as (`srl.load`).
+    pub fn dtype(self) -> &'static str {
+        match self {
+            Axis::Epsilon | Axis::Alpha | Axis::Gamma | Axis::SupervisorFraction => "float64",
+            Axis::AdviceEpisodes => "Int64",
+            Axis::Waypoints | Axis::Boxes => "string",
+        }
+    }
+
     /// The axes of `task`'s cells, in order: the columns of every table that lists cells.
     pub fn for_task(task: Task) -> &'static [Axis] {
         task.info().axes
@@ -626,6 +635,22 @@ impl Spec {
     ) -> Result<Spec, Diagnostics> {
         let text = Spec::read_text(path)?;
         Spec::parse_with(&text, path, needed, overrides, worlds)
+    }
+
+    /// A sweep's spec file, read once: the spec (which must name its task) with `overrides`
+    /// applied, and the text as run (the overrides written into it, formatting and comments
+    /// kept) that the sweep records as `spec.toml`.
+    pub fn read_sweep(
+        path: &Path,
+        overrides: &[Override],
+        worlds: &[&dyn SpecWorld],
+    ) -> crate::error::Result<(Spec, String)> {
+        let text = Spec::read_text(path)?;
+        let spec = Spec::parse_with(&text, path, &Section::ALL, overrides, worlds)?;
+        spec.require_task()?;
+        let as_run = document::apply_overrides(&text, overrides)
+            .map_err(|e| crate::error::Error::Input(format!("{}: {e}", path.display())))?;
+        Ok((spec, as_run))
     }
 
     /// The text of the spec file at `path`; a file that cannot be read is a problem at its

@@ -17,7 +17,7 @@ use super::dir::SweepDir;
 use super::experiment::{Experiment, Plan};
 use super::ledger::LedgerEntry;
 use super::lock::host_name;
-use super::outputs::{curves_csv, curves_runs_csv, runs_csv, trace_csv};
+use super::outputs::{curves_csv, curves_runs_csv, runs_csv, runs_schema, trace_csv};
 use crate::world::RunRecord;
 
 /// Timing of one invocation, for manifest.json.
@@ -371,6 +371,10 @@ pub fn manifest(
         "runs_this_invocation": timing.runs_this_invocation,
         "trainings_per_second": per_s(timing.runs_this_invocation),
         "env_steps_per_second": per_s(timing.env_steps_this_invocation),
+        "runs_columns": runs_schema(experiment)
+            .into_iter()
+            .map(|(name, dtype)| json!({"name": name, "dtype": dtype}))
+            .collect::<Vec<_>>(),
     })
 }
 

@@ -31,14 +31,36 @@ pub fn axis_columns(task: Task) -> impl Iterator<Item = &'static str> {
     Axis::for_task(task).iter().map(|a| a.name())
 }
 
-/// The header of `runs.csv`: the run and its cell, the cell's parameters, the common
-/// columns, then the world's.
+/// The columns of `runs.csv` with the pandas dtype of each: the run and its cell, the cell's
+/// parameters, the common columns, then the world's. `manifest.json` records it (as
+/// `runs_columns`), so that a reader needs no list of its own.
+pub fn runs_schema(experiment: &Experiment) -> Vec<(&'static str, &'static str)> {
+    let mut schema = vec![
+        ("run_id", "Int64"),
+        ("cell_id", "Int64"),
+        ("task", "string"),
+    ];
+    schema.extend(
+        Axis::for_task(experiment.spec().task)
+            .iter()
+            .map(|a| (a.name(), a.dtype())),
+    );
+    schema.extend(RUN_COLUMNS);
+    schema.extend(
+        experiment
+            .columns()
+            .iter()
+            .map(|c| (c.name, c.kind.dtype())),
+    );
+    schema
+}
+
+/// The header of `runs.csv` (the names of [`runs_schema`]).
 pub fn runs_header(experiment: &Experiment) -> Vec<&'static str> {
-    let mut header: Vec<&str> = vec!["run_id", "cell_id", "task"];
-    header.extend(axis_columns(experiment.spec().task));
-    header.extend(RUN_COLUMNS);
-    header.extend(experiment.columns().iter().map(|c| c.name));
-    header
+    runs_schema(experiment)
+        .into_iter()
+        .map(|(name, _)| name)
+        .collect()
 }
 
 /// One row of `runs.csv`.

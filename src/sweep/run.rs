@@ -148,6 +148,15 @@ pub fn run(
     on_event: &(dyn Fn(Event) + Sync),
 ) -> Result<Finish> {
     let shard = options.shard;
+    if shard.is_some()
+        && let Some(seq) = &experiment.spec().sequential
+    {
+        return Err(Error::Input(format!(
+            "{}: sequential replication (sweep.target_halfwidth on {}) plans its second stage from every pilot run, which one shard does not have; run it without --shard",
+            experiment.spec().name,
+            seq.metric
+        )));
+    }
     if dir.root().exists() && !dir.root().is_dir() {
         return Err(Error::Input(format!(
             "{}: the output path exists and is not a directory",

@@ -145,15 +145,16 @@ impl Value {
     }
 }
 
-/// The common columns of `runs.csv` after the cell's parameters, before the world's.
-pub const RUN_COLUMNS: [&str; 7] = [
-    "replicate",
-    "seed",
-    "episodes",
-    "converged",
-    "e_conv",
-    "e_find",
-    "total_steps",
+/// The common columns of `runs.csv` after the cell's parameters, before the world's, each
+/// with the pandas dtype it reads back as (`srl.load`; a censored time is `<NA>`).
+pub const RUN_COLUMNS: [(&str, &str); 7] = [
+    ("replicate", "Int64"),
+    ("seed", "UInt64"),
+    ("episodes", "Int64"),
+    ("converged", "Int64"),
+    ("e_conv", "Int64"),
+    ("e_find", "Int64"),
+    ("total_steps", "Int64"),
 ];
 
 impl RunRecord {
