@@ -14,6 +14,9 @@ if ! python3 -c 'import ensurepip, venv' 2> /dev/null; then
     echo "python3 has no venv module: run scripts/setup.sh first (README, Setup)" >&2
     exit 1
 fi
+# A world outside srl's sources (examples/chain_walk.rs), whose outputs srl.load must read too.
+cargo build --release --quiet --example chain_walk
+export SRL_CHAIN_WALK="$PWD/target/release/examples/chain_walk"
 rm -rf "$venv"
 python3 -m venv "$venv"
 "$venv/bin/pip" install --quiet --upgrade pip

@@ -1,11 +1,8 @@
 //! The `lq`, `rollout` and `train` commands, driven through the real binary.
 
-use assert_cmd::Command;
-use predicates::prelude::*;
+mod common;
 
-fn srl() -> Command {
-    Command::cargo_bin("srl-sweep").expect("binary built")
-}
+use common::{Run, predicate, srl};
 
 fn fixture(name: &str) -> String {
     format!("{}/tests/fixtures/{name}", env!("CARGO_MANIFEST_DIR"))

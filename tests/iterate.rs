@@ -1,14 +1,11 @@
 //! Iterating on sweeps through the real binary: `compare`, `--draft`, `validate --json`, and
 //! the command-line conventions (`--version` everywhere, completions, the man page).
 
+mod common;
+
 use std::path::{Path, PathBuf};
 
-use assert_cmd::Command;
-use predicates::prelude::*;
-
-fn srl() -> Command {
-    Command::cargo_bin("srl-sweep").expect("binary built")
-}
+use common::{Run, predicate, srl};
 
 fn repo(path: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(path)

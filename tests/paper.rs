@@ -2,19 +2,18 @@
 //! again from its committed spec and compared byte for byte; the balance report is rebuilt from
 //! its committed runs and compared.
 
+mod common;
+
 use std::path::{Path, PathBuf};
-use std::process::Command;
+
+use common::Run;
 
 fn repo(path: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(path)
 }
 
 fn srl(args: &[&std::ffi::OsStr]) {
-    let status = Command::new(env!("CARGO_BIN_EXE_srl-sweep"))
-        .args(args)
-        .status()
-        .unwrap();
-    assert!(status.success());
+    common::srl().args(args).assert().success();
 }
 
 fn same(committed: &Path, fresh: &Path, files: &[&str]) {

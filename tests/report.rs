@@ -1,14 +1,11 @@
 //! Reports through the real binary: the files a sweep ends with, their columns, and
 //! byte-identical output for the same runs whatever jobs, shards or reruns.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 
-use assert_cmd::Command;
-use predicates::prelude::*;
-
-fn srl() -> Command {
-    Command::cargo_bin("srl-sweep").expect("binary built")
-}
+use common::{Run, predicate, srl};
 
 fn repo(path: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(path)

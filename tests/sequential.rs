@@ -3,14 +3,11 @@
 //! until each comparison's interval is narrow enough — the same bytes whatever `--jobs` or how
 //! the batches were split over invocations. Each case drives the real binary.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 
-use assert_cmd::Command;
-use predicates::prelude::*;
-
-fn srl() -> Command {
-    Command::cargo_bin("srl-sweep").expect("binary built")
-}
+use common::{Run, predicate, srl};
 
 fn read(path: &Path) -> Vec<u8> {
     std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))

@@ -17,7 +17,7 @@ fn repo(path: &str) -> PathBuf {
 }
 
 fn bin() -> PathBuf {
-    assert_cmd::cargo::cargo_bin("srl-sweep")
+    PathBuf::from(env!("CARGO_BIN_EXE_srl-sweep"))
 }
 
 fn have(program: &str) -> bool {

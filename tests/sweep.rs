@@ -1,16 +1,13 @@
 //! The sweep engine through the real binary: determinism across jobs, shards and resumes; bad
 //! input; refusing to overwrite.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::Stdio;
 use std::time::{Duration, Instant};
 
-use assert_cmd::Command;
-use predicates::prelude::*;
-
-fn srl() -> Command {
-    Command::cargo_bin("srl-sweep").expect("binary built")
-}
+use common::{Run, predicate, srl};
 
 fn repo(path: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(path)
@@ -138,7 +135,7 @@ fn ledger_lines(out: &Path) -> usize {
 
 /// Starts `srl-sweep run SPEC --out OUT --quiet ARGS` in the background, stderr piped.
 fn start(spec: &Path, out: &Path, args: &[&str]) -> std::process::Child {
-    std::process::Command::new(assert_cmd::cargo::cargo_bin("srl-sweep"))
+    srl()
         .arg("run")
         .arg(spec)
         .arg("--out")

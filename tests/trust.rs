@@ -2,19 +2,16 @@
 //! the spec, nothing of the user's deleted, every stop a clean stop. Each case drives the real
 //! binary the way a hostile (or unlucky) user would.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Child, Stdio};
 use std::time::{Duration, Instant};
 
-use assert_cmd::Command;
-use predicates::prelude::*;
-
-fn srl() -> Command {
-    Command::cargo_bin("srl-sweep").expect("binary built")
-}
+use common::{Run, predicate, srl};
 
 fn bin() -> PathBuf {
-    assert_cmd::cargo::cargo_bin("srl-sweep")
+    PathBuf::from(env!("CARGO_BIN_EXE_srl-sweep"))
 }
 
 fn repo(path: &str) -> PathBuf {

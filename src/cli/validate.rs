@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use crate::error::Result;
 use crate::named::Named;
+use crate::spec::{Axis, Cell};
 use crate::sweep::Experiment;
 use crate::world::Worlds;
 
@@ -67,17 +68,20 @@ fn json(args: &ValidateArgs, experiment: &Experiment) -> Result<()> {
         .cells()
         .iter()
         .map(|c| {
-            serde_json::json!({
-                "cell_id": c.id,
-                "epsilon": c.epsilon,
-                "alpha": c.alpha,
-                "gamma": c.gamma,
-                "supervisor_fraction": c.supervisor_fraction,
-                "waypoints": c.waypoints.clone().unwrap_or_else(|| "none".into()),
-                "advice_episodes": c.advice_episodes,
-                "boxes": c.boxes.map(|b| b.name()),
-                "role": if c.is_baseline() { "baseline" } else { "supervised" },
-            })
+            let mut cell = serde_json::Map::new();
+            cell.insert("cell_id".into(), c.id.into());
+            for &axis in Axis::for_task(spec.task) {
+                let value = match axis {
+                    Axis::Waypoints | Axis::Boxes => c.value_text(axis, spec.episodes).into(),
+                    Axis::AdviceEpisodes => c.advice_episodes.into(),
+                    Axis::Epsilon | Axis::Alpha | Axis::Gamma | Axis::SupervisorFraction => {
+                        c.number(axis).into()
+                    }
+                };
+                cell.insert(axis.name().into(), value);
+            }
+            cell.insert("role".into(), role(c).into());
+            serde_json::Value::Object(cell)
         })
         .collect();
     let value = serde_json::json!({
@@ -139,26 +143,55 @@ pub fn validate(args: &ValidateArgs, worlds: &Worlds) -> Result<()> {
             experiment.id_space()
         );
     }
-    let _ = writeln!(
-        out,
-        "cell  epsilon  alpha  gamma  supervisor_fraction  waypoints  role"
-    );
-    for c in experiment.cells() {
-        let _ = writeln!(
-            out,
-            "{:>4}  {:>7}  {:>5}  {:>5}  {:>19}  {:>9}  {}",
-            c.id,
-            c.epsilon,
-            c.alpha,
-            c.gamma,
-            c.supervisor_fraction,
-            c.waypoints.as_deref().unwrap_or("-"),
-            if c.is_baseline() {
-                "baseline"
-            } else {
-                "supervised"
-            }
-        );
+    // The task's axes, each as wide as its name or its widest value.
+    let axes = Axis::for_task(spec.task);
+    let rows: Vec<Vec<String>> = experiment
+        .cells()
+        .iter()
+        .map(|c| {
+            axes.iter()
+                .map(|&a| match a {
+                    Axis::Epsilon | Axis::Alpha | Axis::Gamma | Axis::SupervisorFraction => {
+                        c.number(a).to_string()
+                    }
+                    Axis::AdviceEpisodes => c.advice_episodes.map_or("-".into(), |k| k.to_string()),
+                    Axis::Waypoints => c.waypoints.clone().unwrap_or_else(|| "-".into()),
+                    Axis::Boxes => c.value_text(a, spec.episodes),
+                })
+                .collect()
+        })
+        .collect();
+    let widths: Vec<usize> = axes
+        .iter()
+        .enumerate()
+        .map(|(i, a)| {
+            rows.iter()
+                .map(|r| r[i].chars().count())
+                .chain([a.name().len()])
+                .max()
+                .unwrap_or(0)
+        })
+        .collect();
+    let _ = write!(out, "cell");
+    for (a, w) in axes.iter().zip(&widths) {
+        let _ = write!(out, "  {:>w$}", a.name());
+    }
+    let _ = writeln!(out, "  role");
+    for (c, row) in experiment.cells().iter().zip(&rows) {
+        let _ = write!(out, "{:>4}", c.id);
+        for (v, w) in row.iter().zip(&widths) {
+            let _ = write!(out, "  {v:>w$}");
+        }
+        let _ = writeln!(out, "  {}", role(c));
     }
     super::write_stdout(out.as_bytes())
+}
+
+/// A cell's role, as the tables say it.
+fn role(c: &Cell) -> &'static str {
+    if c.is_baseline() {
+        "baseline"
+    } else {
+        "supervised"
+    }
 }
