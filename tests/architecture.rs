@@ -1,6 +1,8 @@
 //! The library's shape, checked over its sources: modules depend on each other one way (no
-//! import cycle, between top-level modules or between the files of one module), and nothing
-//! outside the command line prints or keeps global state.
+//! import cycle, between top-level modules or between the files of one module), nothing
+//! outside the command line prints or keeps global state, no match over a task or a world
+//! has a catch-all arm a new one would fall into, and hand-written intrinsics live in one
+//! specialisation file (`src/lanes/avx2.rs`).
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -185,4 +187,112 @@ fn only_the_command_line_prints_and_nothing_keeps_global_state() {
             );
         }
     }
+}
+
+/// Every source file of the crate, the command line and the examples included, as (path,
+/// code without tests and comments).
+fn every_source() -> Vec<(String, String)> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut files = Vec::new();
+    for dir in ["src", "examples"] {
+        sources(&root.join(dir), &mut files);
+    }
+    files
+        .into_iter()
+        .map(|p| {
+            let rel = p.strip_prefix(root).unwrap().to_string_lossy().into_owned();
+            (rel, code(&std::fs::read_to_string(&p).unwrap()))
+        })
+        .collect()
+}
+
+/// The matches of `code` as (scrutinee, top-level arm patterns).
+fn matches(code: &str) -> Vec<(String, Vec<String>)> {
+    let mut out = Vec::new();
+    for (at, _) in code.match_indices("match ") {
+        let before = code[..at].chars().last();
+        if before.is_some_and(|c| c.is_alphanumeric() || c == '_') {
+            continue;
+        }
+        let rest = &code[at + "match ".len()..];
+        let Some(open) = rest.find('{') else { continue };
+        let scrutinee = rest[..open].trim().to_string();
+        // The arms: split the block at depth 1 on `=>`, each pattern the text since the last
+        // arm's end (a `,` or a `}` at depth 1).
+        let body = &rest[open + 1..];
+        let (mut depth, mut start, mut arms) = (0i32, 0usize, Vec::new());
+        let bytes = body.as_bytes();
+        let mut i = 0;
+        while i < bytes.len() {
+            match bytes[i] {
+                b'{' | b'(' | b'[' => depth += 1,
+                b'}' | b')' | b']' if depth == 0 => break,
+                b'}' | b')' | b']' => {
+                    depth -= 1;
+                    if depth == 0 && bytes[i] == b'}' {
+                        start = i + 1;
+                    }
+                }
+                b',' if depth == 0 => start = i + 1,
+                b'=' if depth == 0 && bytes.get(i + 1) == Some(&b'>') => {
+                    arms.push(body[start..i].trim().to_string());
+                    start = i + 2;
+                }
+                _ => {}
+            }
+            i += 1;
+        }
+        out.push((scrutinee, arms));
+    }
+    out
+}
+
+#[test]
+fn every_match_over_the_task_or_the_world_names_each_case() {
+    let mut checked = 0;
+    for (path, code) in every_source() {
+        for (scrutinee, arms) in matches(&code) {
+            let lower = scrutinee.to_lowercase();
+            // A match on a task's or world's name: every named arm is one.
+            let task_name = |a: &String| {
+                ["\"gridworld\"", "\"cartpole", "\"chain"]
+                    .iter()
+                    .any(|name| a.starts_with(name))
+            };
+            let named: Vec<&String> = arms.iter().filter(|a| a.as_str() != "_").collect();
+            let on_names = !named.is_empty() && named.iter().all(|a| task_name(a));
+            let over_task = lower.contains("task")
+                || lower.contains("world")
+                || arms.iter().any(|a| a.contains("Task::"))
+                || on_names;
+            if !over_task {
+                continue;
+            }
+            checked += 1;
+            for arm in &arms {
+                let pattern = arm.split(" if ").next().unwrap_or("").trim();
+                assert!(
+                    pattern != "_" && !pattern.ends_with("| _"),
+                    "{path}: `match {scrutinee}` has a catch-all arm `{arm}`: a new task or world would fall into it; name each case (or dispatch through the World trait)"
+                );
+            }
+        }
+    }
+    assert!(checked > 0, "the scan found the matches over tasks");
+}
+
+#[test]
+fn hand_intrinsics_live_in_the_one_specialisation_file() {
+    let allowed = Path::new("src").join("lanes").join("avx2.rs");
+    let mut found = false;
+    for (path, code) in every_source() {
+        let here = Path::new(&path) == allowed;
+        for needle in ["_mm256_", "_mm_", "arch::x86_64", "arch::x86::", "asm!("] {
+            if code.contains(needle) {
+                assert!(here, "{path}: `{needle}` outside {}", allowed.display());
+                found = true;
+            }
+        }
+    }
+    assert!(found, "the specialisation file's intrinsics were found");
 }
