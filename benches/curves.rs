@@ -19,7 +19,7 @@ use srl::sweep::ledger::LedgerEntry;
 
 /// `sweeps/epsilon.toml` and the ledger entries of its runs in schedule order.
 fn epsilon_sweep() -> (Experiment, Vec<LedgerEntry>) {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/epsilon.toml");
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../sweeps/epsilon.toml");
     let spec = Spec::from_file(&path, &Section::ALL, &[]).expect("sweeps/epsilon.toml reads");
     let experiment = Experiment::new(spec).expect("a valid experiment");
     let hash = canonical::hash(experiment.spec());

@@ -14,8 +14,8 @@ if [ ! -x "$venv/bin/python" ] || ! "$venv/bin/python" -c 'import numba' 2>/dev/
     python3 -m venv "$venv"
     "$venv/bin/pip" install --quiet numba numpy
 fi
-cargo build --release --quiet
-bin=target/release/srl-sweep
+cargo build --profile dist --quiet --bin srl-sweep
+bin=target/dist/srl-sweep
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 now() { date +%s.%N; }

@@ -9,8 +9,8 @@
 # The cart-pole sweeps take from minutes to about an hour each on a 2-core machine.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bin=${SRL_SWEEP:-target/release/srl-sweep}
-[[ -x $bin ]] || cargo build --release
+bin=${SRL_SWEEP:-target/dist/srl-sweep}
+[[ -x $bin ]] || cargo build --profile dist --bin srl-sweep
 mkdir -p reports/paper
 
 if [[ ${1:-} == --report ]]; then

@@ -24,9 +24,9 @@ cd "$(dirname "$0")/.."
 rounds=${ROUNDS:-10}
 spec=${SPEC:-sweeps/epsilon.toml}
 jobs=${JOBS:-2}
-cargo build --release --quiet --bin srl-sweep --example parallel_reference
-bin=target/release/srl-sweep
-reference=target/release/examples/parallel_reference
+cargo build --profile dist --quiet --bin srl-sweep --example parallel_reference
+bin=target/dist/srl-sweep
+reference=target/dist/examples/parallel_reference
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 seconds() { python3 -c 'import json, sys; print(json.load(open(sys.argv[1]))["wall_seconds"])' "$1"; }
