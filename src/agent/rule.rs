@@ -3,7 +3,8 @@
 //! cart-pole's, one run alone and many in lanes). docs/method.md §1 and SPEC §7 define them.
 //!
 //! A new tabular rule of this kind (one table, the next state's value from its row) is a type
-//! implementing [`Rule`] and a line in [`Rules`]; docs/extending.md lists the files.
+//! implementing [`Rule`]: every training is generic over its rule, so the new type runs in the
+//! scalar loops and in the lanes alike. docs/extending.md lists the files.
 
 use crate::lanes::{Lanes, Mask, Real};
 

@@ -39,7 +39,7 @@ const GROUPS: usize = 2;
 pub trait GridLaneControl<'t, 'a, R: Rule = QLearning> {
     /// The next run to start, or `None` to start no more. Every run of one call of
     /// [`run_grid_lanes`] must be in the same world (the same
-    /// [`GridWorld`](crate::env::gridworld::GridWorld)) and follow the same rule; the rest may
+    /// [`GridWorld`]) and follow the same rule; the rest may
     /// differ (cells).
     fn next_run(&mut self) -> Option<GridLaneRun<'t, 'a, R>>;
     /// Whether the runs in flight are to be dropped (asked before every training episode).
