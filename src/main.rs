@@ -1,5 +1,5 @@
-//! `srl-sweep`: the command line of the `srl` library, over the built-in worlds.
+//! `srl-sweep`: the command line of the `srl` library, over the worlds it ships.
 
 fn main() -> std::process::ExitCode {
-    srl::cli::main(std::env::args_os(), &srl::world::Worlds::builtin())
+    srl::cli::main(std::env::args_os(), &srl::world::Worlds::default())
 }

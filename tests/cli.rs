@@ -313,7 +313,9 @@ fn train_cartpole_reports_recovery() {
 
 #[test]
 fn every_subcommand_has_help() {
-    for cmd in ["run", "validate", "merge", "lq", "rollout", "train"] {
+    let commands = srl::cli::subcommand_names();
+    assert!(commands.len() > 10, "{commands:?}");
+    for cmd in commands.iter().filter(|c| *c != "help") {
         srl()
             .args([cmd, "--help"])
             .assert()

@@ -94,3 +94,26 @@ fn every_readme_example_runs_as_written() {
         );
     }
 }
+
+#[test]
+fn ci_runs_the_readme_setup_and_test_commands_as_written() {
+    let readme = std::fs::read_to_string(repo("README.md")).unwrap();
+    let ci = std::fs::read_to_string(repo(".ci/run")).unwrap();
+    let ci_lines: Vec<&str> = ci.lines().map(str::trim).collect();
+    let commands: Vec<&str> = readme
+        .lines()
+        .filter(|l| {
+            ["cargo test", "bash scripts/setup.sh", "bash python/test.sh"]
+                .iter()
+                .any(|c| l.starts_with(c))
+        })
+        .map(|l| l.split('#').next().unwrap().trim())
+        .collect();
+    assert_eq!(commands.len(), 3, "the README's setup block: {commands:?}");
+    for command in commands {
+        assert!(
+            ci_lines.contains(&command),
+            ".ci/run does not run the README's `{command}`"
+        );
+    }
+}

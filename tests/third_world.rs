@@ -96,18 +96,58 @@ fn a_third_world_runs_through_the_sweep_and_the_report() {
         .assert()
         .success();
     chain().arg("report").arg(&out).assert().success();
-    for file in [
-        "runs.csv",
-        "curves.csv",
-        "report.md",
-        "report.json",
-        "summary.csv",
-    ] {
-        assert_eq!(
-            std::fs::read(out.join(file)).unwrap(),
-            std::fs::read(again.join(file)).unwrap(),
-            "{file}"
-        );
+    // In two shards merged, and resumed from 20 replicates to 30: the same again.
+    let sharded = tmp.path().join("sharded");
+    for shard in ["0/2", "1/2"] {
+        chain()
+            .arg("run")
+            .arg(spec())
+            .args([
+                "--set",
+                "replicates=30",
+                "--quiet",
+                "--shard",
+                shard,
+                "--out",
+            ])
+            .arg(&sharded)
+            .assert()
+            .success();
+    }
+    chain()
+        .arg("status")
+        .arg(&sharded)
+        .assert()
+        .success()
+        .stdout(predicate::str::contains("every shard is complete"));
+    chain().arg("merge").arg(&sharded).assert().success();
+    let resumed = tmp.path().join("resumed");
+    for (replicates, resume) in [("replicates=20", false), ("replicates=30", true)] {
+        let mut run = chain();
+        run.arg("run")
+            .arg(spec())
+            .args(["--set", replicates, "--quiet", "--out"])
+            .arg(&resumed);
+        if resume {
+            run.arg("--resume");
+        }
+        run.assert().success();
+    }
+    for dir in [&again, &sharded, &resumed] {
+        for file in [
+            "runs.csv",
+            "curves.csv",
+            "report.md",
+            "report.json",
+            "summary.csv",
+        ] {
+            assert_eq!(
+                std::fs::read(out.join(file)).unwrap(),
+                std::fs::read(dir.join(file)).unwrap(),
+                "{file} of {}",
+                dir.display()
+            );
+        }
     }
 }
 

@@ -645,7 +645,7 @@ impl WaypointCore {
 /// Meant for its own process (`python -m srl`), since it installs signal handlers.
 #[pyfunction]
 fn main(py: Python<'_>, argv: Vec<String>) -> i32 {
-    i32::from(py.detach(|| srl::cli::main_with(argv, &Worlds::builtin())))
+    i32::from(py.detach(|| srl::cli::main_with(argv, &Worlds::default())))
 }
 
 /// The steps per second of `n` cart-poles stepped `steps` times in Rust alone, the same loop

@@ -62,7 +62,7 @@ pub fn run_sweep(
     draft: bool,
     progress: Option<Py<PyAny>>,
 ) -> PyResult<Py<PyAny>> {
-    let worlds = Worlds::builtin();
+    let worlds = Worlds::default();
     let overrides = sets
         .iter()
         .map(|s| Override::parse_set(s).map_err(PyValueError::new_err))

@@ -3,8 +3,10 @@
 //! cart-pole's, one run alone and many in lanes). docs/method.md §1 and SPEC §7 define them.
 //!
 //! A new tabular rule of this kind (one table, the next state's value from its row) is a type
-//! implementing [`Rule`]: every training is generic over its rule, so the new type runs in the
-//! scalar loops and in the lanes alike. docs/extending.md lists the files.
+//! implementing [`Rule`], a variant of [`RuleName`] with its name and one arm in [`with_rule`],
+//! all in this file: every training is generic over its rule, so the new type runs in the scalar
+//! loops and in the lanes alike, and every world reaches it through [`with_rule`].
+//! docs/extending.md lists the files.
 
 use crate::lanes::{Lanes, Mask, Real};
 
@@ -91,6 +93,35 @@ impl Rule for QLearning {
         let f = s.fraction;
         let consistent = f * s.advised_value + (L::F::splat(1.0) - f) * max;
         L::F::select(s.advised, consistent, max)
+    }
+}
+
+/// The learning rules a spec can name (`[agent] rule`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum RuleName {
+    /// Q-learning ([`QLearning`]), with the spec's bootstrap rule.
+    #[default]
+    Q,
+}
+
+crate::named!(RuleName, "learning rule", {
+    Q => "q",
+});
+
+/// Code generic over the learning rule, handed the rule a spec names by [`with_rule`] (a world
+/// preparing its trainings).
+pub trait WithRule {
+    /// What it makes of the rule.
+    type Output;
+    /// Its work with `rule`.
+    fn with<R: Rule>(self, rule: R) -> Self::Output;
+}
+
+/// Hands `user` the rule called `name`, with the spec's bootstrap rule at advised states: the
+/// one place a rule's name becomes its type.
+pub fn with_rule<U: WithRule>(name: RuleName, bootstrap: Bootstrap, user: U) -> U::Output {
+    match name {
+        RuleName::Q => user.with(QLearning { bootstrap }),
     }
 }
 

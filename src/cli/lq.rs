@@ -25,7 +25,7 @@ pub fn lq(args: &LqArgs) -> Result<()> {
         args.spec.as_deref(),
         &Section::CONTROL,
         &[],
-        &crate::world::Worlds::builtin(),
+        &crate::world::Worlds::default(),
     )?;
     let d = spec.lq_design()?;
     let rows = |m: &nalgebra::Matrix4<f64>| -> Vec<Vec<f64>> {

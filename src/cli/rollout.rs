@@ -121,7 +121,7 @@ pub fn rollout(args: &RolloutArgs) -> Result<()> {
         args.spec.as_deref(),
         &Section::CONTROL,
         &[],
-        &crate::world::Worlds::builtin(),
+        &crate::world::Worlds::default(),
     )?;
     let params = spec.cartpole.params;
     let init = parse_init(&args.init)?;

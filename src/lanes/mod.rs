@@ -212,9 +212,8 @@ pub fn ones<U: Word>(mask: U::Mask) -> U {
 pub enum Isa {
     /// The target's baseline (SSE2 on x86-64, NEON on aarch64).
     Baseline,
-    /// x86-64 with AVX2: four `f64` or `u64` to a 256-bit register. (AVX-512, one register for
-    /// eight, measured 12% slower per cart-pole step than AVX2 on an AVX-512 Xeon, so it is not
-    /// offered.)
+    /// x86-64 with AVX2: four `f64` or `u64` to a 256-bit register. (AVX-512 is not offered:
+    /// it measured slower per cart-pole step than AVX2, benches/README.md.)
     Avx2,
 }
 

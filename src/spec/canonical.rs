@@ -14,6 +14,7 @@
 use std::fmt::Write as _;
 
 use super::{AxisValues, Spec, Task};
+use crate::agent::rule::RuleName;
 use crate::named::Named;
 use crate::seed::stable_key;
 
@@ -51,6 +52,11 @@ pub fn encode(spec: &Spec) -> String {
     line("agent.epsilon", number(a.params.epsilon));
     line("agent.q_init", number(a.params.q_init));
     line("agent.supervisor_fraction", number(a.supervisor_fraction));
+    // The rule only when it is not Q-learning, so every spec written before rules could be
+    // named keeps its hash.
+    if a.rule != RuleName::Q {
+        line("agent.rule", string(a.rule.name()));
+    }
     line("agent.bootstrap", string(a.bootstrap.name()));
     if let Some(k) = a.advice_episodes {
         line("agent.advice_episodes", k.to_string());

@@ -13,11 +13,11 @@ use super::{Axis, Spec, Task};
 pub struct Cell {
     /// Position in the sweep's cell order.
     pub id: usize,
-    /// ε.
+    /// Exploration probability ε of its runs.
     pub epsilon: f64,
-    /// α.
+    /// Learning rate α of its runs.
     pub alpha: f64,
-    /// γ.
+    /// Discount γ of its runs.
     pub gamma: f64,
     /// Supervisor fraction f.
     pub supervisor_fraction: f64,

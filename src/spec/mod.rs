@@ -29,6 +29,7 @@ use std::path::Path;
 use std::sync::Arc;
 
 use crate::agent::AgentParams;
+use crate::agent::rule::RuleName;
 use crate::control::lq::{LqDesign, LqWeights, design};
 use crate::env::boxes::{BalanceEdges, Boxes, BoxesPreset, SwingUpEdges};
 use crate::env::cartpole::CartPoleParams;
@@ -221,6 +222,8 @@ pub struct AgentSpec {
     pub params: AgentParams,
     /// Supervisor fraction f ∈ [0, 1].
     pub supervisor_fraction: f64,
+    /// The learning rule (`q` unless the spec names another).
+    pub rule: RuleName,
     /// Bootstrap rule at advised states (grid world).
     pub bootstrap: Bootstrap,
     /// Advice in the first this many episodes only, then withdrawn; `None` = throughout.
@@ -580,6 +583,7 @@ impl Spec {
             agent: AgentSpec {
                 params: Task::GRIDWORLD.default_agent(),
                 supervisor_fraction: 1.0,
+                rule: RuleName::Q,
                 bootstrap: Bootstrap::AdviceConsistent,
                 advice_episodes: None,
             },
@@ -746,9 +750,14 @@ impl Spec {
     }
 }
 
+/// What the master seed is mixed with to give the report's bootstrap seed: a constant of its
+/// own, so the bootstrap's draws share no stream with any run's.
+/// Changing it changes every report's intervals.
+pub const BOOTSTRAP_SEED_KEY: u64 = 0x0B00_7575;
+
 /// The bootstrap seed a spec uses unless `[report] bootstrap_seed` is given.
 pub fn default_bootstrap_seed(master: u64) -> u64 {
-    crate::seed::mix(master, 0x0B00_7575)
+    crate::seed::mix(master, BOOTSTRAP_SEED_KEY)
 }
 
 #[cfg(test)]

@@ -110,6 +110,7 @@ fn read_agent(mut t: TableHelper<'_>, c: &mut Collector<'_>, spec: &mut Spec) {
         &mut a.supervisor_fraction,
         super::UNIT,
     );
+    t.set_name(c, "rule", &mut a.rule);
     t.set_name(c, "bootstrap", &mut a.bootstrap);
     t.finish(c);
 }

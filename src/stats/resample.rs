@@ -34,8 +34,8 @@ pub fn multinomial<R: Rng + ?Sized>(counts: &[u64], n: u64, rng: &mut R, out: &m
     }
 }
 
-/// Below this many observations per category a resample is drawn as n indices (O(n), about a
-/// nanosecond each); above it as binomials (O(categories), 50–80 ns each with their setup).
+/// Below this many observations per category a resample is drawn as n indices (O(n) cheap
+/// draws); above it as binomials (O(categories) draws, each dearer for its setup).
 const INDEX_DRAWS_PER_CATEGORY: u64 = 64;
 
 /// Draws bootstrap resamples (as multiplicities) of one sample given by its multiplicities.

@@ -66,7 +66,7 @@ impl Experiment {
     /// Prepares the cells and the world of `spec` among the built-in worlds (see
     /// [`Experiment::new_in`]).
     pub fn new(spec: Spec) -> Result<Experiment, Diagnostics> {
-        Experiment::new_in(spec, &Worlds::builtin())
+        Experiment::new_in(spec, &Worlds::default())
     }
 
     /// Prepares the cells and the world of `spec`, a spec of a task of one of `worlds`,

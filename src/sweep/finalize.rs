@@ -23,9 +23,9 @@ use crate::world::RunRecord;
 /// Timing of one invocation, for manifest.json.
 #[derive(Debug, Clone, Copy)]
 pub struct Timing {
-    /// When it started.
+    /// When the invocation started (manifest.json `start_time`).
     pub start_time: SystemTime,
-    /// When it ended.
+    /// When it finished its runs and outputs (`end_time`).
     pub end_time: SystemTime,
     /// Wall seconds.
     pub wall_seconds: f64,

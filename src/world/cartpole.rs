@@ -8,7 +8,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use serde_json::json;
 
-use crate::agent::rule::QLearning;
+use crate::agent::rule::{QLearning, Rule, WithRule, with_rule};
 use crate::agent::{AgentParams, QTable};
 use crate::chart::{BandSeries, Chart, Figure, LegendPlace, Placement};
 use crate::control::battery::{Battery, TOLERANCE_MAX_DEG, battery};
@@ -50,7 +50,7 @@ impl World for CartPoles {
             .map(|b| (b, spec.cartpole.boxes(b)))
             .collect();
         let params = spec.cartpole.params;
-        Ok(Box::new(CartPole {
+        let make = CartPole {
             task,
             boxes,
             lq: LqController::new(&design, params.force_magnitude),
@@ -65,13 +65,35 @@ impl World for CartPoles {
                 steps: RECOVERY_STEPS,
                 dt: params.dt,
             },
-        }))
+            rule: (),
+        };
+        Ok(with_rule(spec.agent.rule, spec.agent.bootstrap, make))
     }
 }
 
-/// The cart-pole prepared for an experiment: its discretisations and the LQ supervisor.
+/// The prepared cart-pole before its rule is known, made whole with the spec's rule.
+impl WithRule for CartPole<()> {
+    type Output = Box<dyn Prepared>;
+    fn with<R: Rule>(self, rule: R) -> Box<dyn Prepared> {
+        Box::new(CartPole {
+            task: self.task,
+            boxes: self.boxes,
+            lq: self.lq,
+            params: self.params,
+            episodes: self.episodes,
+            curve_points: self.curve_points,
+            eval_every: self.eval_every,
+            eval_starts: self.eval_starts,
+            trace: self.trace,
+            rule,
+        })
+    }
+}
+
+/// The cart-pole prepared for an experiment: its discretisations, the LQ supervisor and the
+/// learning rule.
 #[derive(Debug)]
-pub struct CartPole {
+pub struct CartPole<R = QLearning> {
     task: CartPoleTask,
     boxes: BTreeMap<BoxesPreset, Boxes>,
     lq: LqController,
@@ -81,6 +103,7 @@ pub struct CartPole {
     eval_every: u32,
     eval_starts: u32,
     trace: TraceInfo,
+    rule: R,
 }
 
 const COLUMNS: [Column; 11] = [
@@ -243,10 +266,10 @@ const EPISODE_COLUMNS: [&str; 6] = [
     "eval_score",
 ];
 
-impl CartPole {
+impl<R: Rule> CartPole<R> {
     /// The training of `cell` of an experiment of `spec` (what a sweep runs for each of the
     /// cell's replicates, with its seeds).
-    pub fn training<'c>(&'c self, spec: &Spec, cell: &Cell) -> CartPoleTraining<'c> {
+    pub fn training<'c>(&'c self, spec: &Spec, cell: &Cell) -> CartPoleTraining<'c, R> {
         let cp = &spec.cartpole;
         CartPoleTraining {
             params: cp.params,
@@ -258,9 +281,7 @@ impl CartPole {
                 epsilon: cell.epsilon,
                 q_init: spec.agent.params.q_init,
             },
-            rule: QLearning {
-                bootstrap: spec.agent.bootstrap,
-            },
+            rule: self.rule,
             supervisor: if cell.is_baseline() {
                 None
             } else {
@@ -346,18 +367,18 @@ fn finished(mut record: RunRecord, outcome: CartPoleOutcome) -> FinishedRun {
 }
 
 /// The sweep's side of the lanes (as the grid world's).
-struct Runs<'c, 'x> {
+struct Runs<'c, 'x, R> {
     space: &'x RunSpace<'x>,
-    trainings: &'c [CartPoleTraining<'c>],
-    cartpole: &'c CartPole,
+    trainings: &'c [CartPoleTraining<'c, R>],
+    cartpole: &'c CartPole<R>,
     next: &'x mut dyn FnMut() -> Option<u64>,
     curves: Vec<(u64, Vec<CurveAccumulator>)>,
     abandon: &'x AtomicBool,
     done: &'x mut dyn FnMut(FinishedRun),
 }
 
-impl<'c> LaneControl<'c, 'c> for Runs<'c, '_> {
-    fn next_run(&mut self) -> Option<LaneRun<'c, 'c>> {
+impl<'c, R: Rule> LaneControl<'c, 'c, R> for Runs<'c, '_, R> {
+    fn next_run(&mut self) -> Option<LaneRun<'c, 'c, R>> {
         let id = (self.next)()?;
         let (cell, replicate) = self.space.locate(id);
         self.curves.push((id, self.cartpole.curves_of()));
@@ -395,7 +416,7 @@ impl<'c> LaneControl<'c, 'c> for Runs<'c, '_> {
     }
 }
 
-impl Prepared for CartPole {
+impl<R: Rule> Prepared for CartPole<R> {
     fn columns(&self) -> &'static [Column] {
         &COLUMNS
     }
@@ -439,7 +460,7 @@ impl Prepared for CartPole {
         done: &mut dyn FnMut(FinishedRun),
     ) -> bool {
         // Indexed by cell id, so every cell must have its training.
-        let trainings: Vec<CartPoleTraining<'_>> = space
+        let trainings: Vec<CartPoleTraining<'_, R>> = space
             .cells
             .iter()
             .map(|cell| self.training(space.spec, cell))
@@ -615,7 +636,7 @@ impl Prepared for CartPole {
     }
 }
 
-impl CartPole {
+impl<R: Rule> CartPole<R> {
     /// Paper Fig. 9: the LQ command over the first steps in U after a learned swing-up (the
     /// hybrid run of the median-seed policy of the most supervised cell), against ±force.
     fn entry_figure(&self, input: &ReportInput<'_>) -> Option<Figure> {

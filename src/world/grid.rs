@@ -7,7 +7,7 @@ use std::fmt::Write as _;
 use std::sync::atomic::AtomicBool;
 
 use crate::agent::AgentParams;
-use crate::agent::rule::QLearning;
+use crate::agent::rule::{QLearning, Rule, WithRule, with_rule};
 use crate::chart::{Chart, Figure, MapArrow, Placement};
 use crate::env::gridworld::{GridWorld, N_ACTIONS};
 use crate::error::Diagnostics;
@@ -63,26 +63,44 @@ impl World for GridWorlds {
         if !problems.is_empty() {
             return Err(Diagnostics(problems));
         }
-        Ok(Box::new(Grid {
+        let make = Grid {
             world: GridWorld::new(map),
             advice,
             episodes: spec.episodes,
             curve_points: spec.curve_points,
             paper: paper_cells(spec),
-        }))
+            rule: (),
+        };
+        Ok(with_rule(spec.agent.rule, spec.agent.bootstrap, make))
     }
 }
 
-/// The grid world prepared for an experiment: the MDP and the advice table of every waypoint
-/// set.
+/// The prepared grid world before its rule is known, made whole with the spec's rule.
+impl WithRule for Grid<()> {
+    type Output = Box<dyn Prepared>;
+    fn with<R: Rule>(self, rule: R) -> Box<dyn Prepared> {
+        Box::new(Grid {
+            world: self.world,
+            advice: self.advice,
+            episodes: self.episodes,
+            curve_points: self.curve_points,
+            paper: self.paper,
+            rule,
+        })
+    }
+}
+
+/// The grid world prepared for an experiment: the MDP, the advice table of every waypoint set
+/// and the learning rule.
 #[derive(Debug)]
-pub struct Grid {
+pub struct Grid<R = QLearning> {
     world: GridWorld,
     advice: BTreeMap<String, Vec<u8>>,
     episodes: u32,
     curve_points: u32,
     /// Whether the "paper vs here" cells can be in the sweep (the paper map).
     paper: bool,
+    rule: R,
 }
 
 const CURVES: [CurveInfo; 1] = [CurveInfo {
@@ -112,10 +130,10 @@ const METRICS: [TimeMetric; 2] = [
 
 const EPISODE_COLUMNS: [&str; 4] = ["episode", "steps", "return", "eval_length"];
 
-impl Grid {
+impl<R: Rule> Grid<R> {
     /// The training of `cell` of an experiment of `spec` (what a sweep runs for each of the
     /// cell's replicates, with its seeds).
-    pub fn training<'g>(&'g self, spec: &Spec, cell: &Cell) -> GridTraining<'g> {
+    pub fn training<'g>(&'g self, spec: &Spec, cell: &Cell) -> GridTraining<'g, R> {
         let advice: &[u8] = match &cell.waypoints {
             Some(name) if !cell.is_baseline() => self.advice.get(name).map_or(&[], Vec::as_slice),
             _ => &[],
@@ -134,9 +152,7 @@ impl Grid {
             episodes: spec.episodes,
             max_steps: g.max_steps,
             eval_max_steps: g.eval_max_steps,
-            rule: QLearning {
-                bootstrap: spec.agent.bootstrap,
-            },
+            rule: self.rule,
             advice_episodes: cell.advice_episodes,
             streams: Default::default(),
             evaluation_shortcuts: true,
@@ -158,10 +174,10 @@ fn with_outcome(mut record: RunRecord, outcome: &GridOutcome) -> RunRecord {
 
 /// The sweep's side of the lanes: the runs to do, their curves while they run, and where
 /// finished runs go.
-struct Runs<'g, 'c> {
+struct Runs<'g, 'c, R> {
     space: &'c RunSpace<'c>,
-    trainings: &'g [GridTraining<'g>],
-    grid: &'g Grid,
+    trainings: &'g [GridTraining<'g, R>],
+    grid: &'g Grid<R>,
     next: &'c mut dyn FnMut() -> Option<u64>,
     /// The curves of the runs in the lanes, by run id (as many as there are lanes, so a search
     /// of a short list: the lookup is made after every episode).
@@ -170,8 +186,8 @@ struct Runs<'g, 'c> {
     done: &'c mut dyn FnMut(FinishedRun),
 }
 
-impl<'g> GridLaneControl<'g, 'g> for Runs<'g, '_> {
-    fn next_run(&mut self) -> Option<GridLaneRun<'g, 'g>> {
+impl<'g, R: Rule> GridLaneControl<'g, 'g, R> for Runs<'g, '_, R> {
+    fn next_run(&mut self) -> Option<GridLaneRun<'g, 'g, R>> {
         let id = (self.next)()?;
         let (cell, replicate) = self.space.locate(id);
         self.curves
@@ -212,7 +228,7 @@ impl<'g> GridLaneControl<'g, 'g> for Runs<'g, '_> {
     }
 }
 
-impl Prepared for Grid {
+impl<R: Rule> Prepared for Grid<R> {
     fn columns(&self) -> &'static [Column] {
         &[]
     }
@@ -241,7 +257,7 @@ impl Prepared for Grid {
         abandon: &AtomicBool,
         done: &mut dyn FnMut(FinishedRun),
     ) -> bool {
-        let trainings: Vec<GridTraining<'_>> = space
+        let trainings: Vec<GridTraining<'_, R>> = space
             .cells
             .iter()
             .map(|cell| self.training(space.spec, cell))

@@ -353,8 +353,13 @@ pub struct FinishedRun {
 #[derive(Debug, Clone)]
 pub struct Worlds {
     worlds: Vec<Arc<dyn World>>,
+    /// How many of them are built in (the first ones).
+    builtin: usize,
 }
 
+/// The worlds srl ships: what `srl-sweep` and the Python package run. A world of srl's own
+/// beyond the two built-in ones (whose tables every spec reads) is registered here, as a
+/// program outside srl registers its own ([`Worlds::with`]).
 impl Default for Worlds {
     fn default() -> Self {
         Worlds::builtin()
@@ -364,8 +369,11 @@ impl Default for Worlds {
 impl Worlds {
     /// The grid world and the cart-pole.
     pub fn builtin() -> Self {
+        let worlds: Vec<Arc<dyn World>> =
+            vec![Arc::new(grid::GridWorlds), Arc::new(cartpole::CartPoles)];
         Worlds {
-            worlds: vec![Arc::new(grid::GridWorlds), Arc::new(cartpole::CartPoles)],
+            builtin: worlds.len(),
+            worlds,
         }
     }
 
@@ -378,7 +386,7 @@ impl Worlds {
     /// The worlds registered beside the built-in ones, for reading specs that may name their
     /// tasks and give their tables.
     pub fn spec_worlds(&self) -> Vec<&dyn SpecWorld> {
-        self.worlds[2..]
+        self.worlds[self.builtin..]
             .iter()
             .map(|w| w.as_ref() as &dyn SpecWorld)
             .collect()
