@@ -15,11 +15,11 @@ use srl::control::lq::{LqController, LqWeights, design};
 use srl::env::boxes::Boxes;
 use srl::env::cartpole::{CartPoleParams, CartPoleState};
 use srl::env::gridworld::{GridMap, GridWorld};
-use srl::lanes::Isa;
+use srl::lanes::{Code, Isa};
 use srl::seed::{RunSeeds, stable_key};
 use srl::supervisor::WaypointSet;
-use srl::train::grid::lanes::{GridLaneControl, GridLaneRun, run_grid_lanes_on};
-use srl::train::lanes::{LaneControl, LaneRun, run_lanes_on};
+use srl::train::grid::lanes::{GridLaneControl, GridLaneRun, run_grid_lanes_code};
+use srl::train::lanes::{LaneControl, LaneRun, run_lanes_code};
 use srl::train::{
     CartPoleEpisode, CartPoleOutcome, CartPoleTask, CartPoleTraining, GridEpisode, GridOutcome,
     GridTraining, Streams,
@@ -122,11 +122,11 @@ fn gridworld_lanes(c: &mut Criterion) {
                 evaluation_shortcuts: true,
             };
             let key = stable_key(name);
-            for isa in Isa::available() {
-                group.bench_function(format!("{name}/{label}/{isa:?}"), |b| {
+            for (isa, code) in codes() {
+                group.bench_function(format!("{name}/{label}/{}", code_name(isa, code)), |b| {
                     b.iter_custom(|iters| {
                         time_lanes(&training, key, iters, |control| {
-                            run_grid_lanes_on(isa, control);
+                            run_grid_lanes_code(isa, code, control);
                         })
                     })
                 });
@@ -243,11 +243,11 @@ fn cartpole(c: &mut Criterion) {
             ..swingup(&boxes, supervisor, lq)
         };
         let key = stable_key(name);
-        for isa in Isa::available() {
-            group.bench_function(format!("{name}/{isa:?}"), |b| {
+        for (isa, code) in codes() {
+            group.bench_function(format!("{name}/{}", code_name(isa, code)), |b| {
                 b.iter_custom(|iters| {
                     time_lanes(&training, key, iters, |control| {
-                        run_lanes_on(isa, control);
+                        run_lanes_code(isa, code, control);
                     })
                 })
             });
@@ -296,6 +296,22 @@ impl<'t, T> StepBudget<'t, T> {
 }
 
 /// Runs `run` on a fresh [`StepBudget`] of `iters` steps; returns its time scaled to exactly
+/// Every instruction set with the lane code sweeps run on it and the portable lanes.
+fn codes() -> Vec<(Isa, Code)> {
+    Isa::available()
+        .into_iter()
+        .flat_map(|isa| Code::ALL.map(|code| (isa, code)))
+        .collect()
+}
+
+/// `Avx2` for the code sweeps run there, `Avx2-portable` for the portable lanes of four.
+fn code_name(isa: Isa, code: Code) -> String {
+    match code {
+        Code::Chosen => format!("{isa:?}"),
+        Code::Portable => format!("{isa:?}-portable"),
+    }
+}
+
 /// `iters` steps.
 fn time_lanes<'t, T>(
     training: &'t T,

@@ -5,11 +5,13 @@
 //! LQ controller on a cart-pole), and seeded sweeps measure how much faster it converges, with
 //! intervals that respect censoring.
 //!
-//! The library flows one way: the worlds ([`env`](mod@env)), the learner ([`agent`]), the supervisors
-//! ([`supervisor`], [`control`]) and one training run ([`train`]) know nothing of files; the
-//! [`spec`] reads an experiment; the [`sweep`] engine runs it into a ledger; [`stats`] and
-//! [`report`] turn runs into intervals and reports. The `srl-sweep` binary is the only place
-//! that prints, draws progress or handles signals.
+//! The library flows one way: the lane types ([`lanes`]), the environments ([`env`](mod@env)),
+//! the learner ([`agent`]), the supervisors ([`supervisor`], [`control`]) and one training run
+//! ([`train`]) know nothing of files; the [`spec`] reads an experiment; each [`world`] says how
+//! its runs are trained, recorded and reported; the [`sweep`] engine runs an experiment into a
+//! ledger ([`sweep::run()`], the library's sweep); [`stats`] and [`report`] turn runs into
+//! intervals and reports. The command line ([`cli`]) is the only module that prints, draws
+//! progress or handles signals; the `srl-sweep` binary is its three-line `main`.
 //!
 //! The main types:
 //! * [`env::gridworld::GridWorld`] and [`env::cartpole::CartPoleParams`]: the two worlds;

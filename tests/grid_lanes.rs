@@ -7,10 +7,12 @@ use std::sync::atomic::AtomicBool;
 use srl::agent::AgentParams;
 use srl::agent::rule::QLearning;
 use srl::env::gridworld::{GridMap, GridWorld};
-use srl::lanes::Isa;
+use srl::lanes::{Code, Isa};
 use srl::seed::{RunSeeds, stable_key};
 use srl::supervisor::WaypointSet;
-use srl::train::grid::lanes::{GridLaneControl, GridLaneRun, run_grid_lanes, run_grid_lanes_on};
+use srl::train::grid::lanes::{
+    GridLaneControl, GridLaneRun, run_grid_lanes, run_grid_lanes_code, run_grid_lanes_on,
+};
 use srl::train::{Bootstrap, GridEpisode, GridOutcome, GridTraining, Streams};
 
 /// Hands out runs in order and records what the lanes report.
@@ -82,9 +84,13 @@ fn assert_lanes_match(trainings: &[&GridTraining<'_>], runs: u64, label: &str) {
         scalar.push((episodes, format!("{outcome:?}")));
     }
     let mut tables: Option<Vec<Vec<u64>>> = None;
-    for isa in Isa::available() {
+    for (isa, code) in Isa::available()
+        .into_iter()
+        .flat_map(|isa| Code::ALL.map(|code| (isa, code)))
+    {
+        let isa = (isa, code);
         let mut lanes = recorder(runs.clone());
-        assert!(run_grid_lanes_on(isa, &mut lanes));
+        assert!(run_grid_lanes_code(isa.0, isa.1, &mut lanes));
         for (r, (episodes, outcome)) in scalar.iter().enumerate() {
             assert_eq!(
                 &lanes.episodes[r], episodes,

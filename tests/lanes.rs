@@ -9,9 +9,9 @@ use srl::agent::{AgentParams, QTable, rule::QLearning};
 use srl::control::lq::{LqController, LqWeights, design};
 use srl::env::boxes::{BalanceEdges, Boxes, BoxesPreset, SwingUpEdges};
 use srl::env::cartpole::{CartPoleParams, CartPoleState, Friction, Integrator};
-use srl::lanes::{Floats, Isa, Kernel, Lanes, Wide, dispatch};
+use srl::lanes::{Code, Floats, Isa, Kernel, Lanes, Wide, dispatch};
 use srl::seed::{RunSeeds, stable_key};
-use srl::train::lanes::{LANES, LaneControl, LaneRun, run_lanes, run_lanes_on};
+use srl::train::lanes::{LANES, LaneControl, LaneRun, run_lanes, run_lanes_code};
 use srl::train::{CartPoleEpisode, CartPoleOutcome, CartPoleTask, CartPoleTraining};
 
 fn bits(s: &CartPoleState) -> [u64; 4] {
@@ -210,9 +210,13 @@ fn assert_lanes_match(trainings: &[&CartPoleTraining<'_>], runs: u64, label: &st
             .expect("not abandoned");
         scalar.push((episodes, format!("{outcome:?}"), q_bits(&q)));
     }
-    for isa in Isa::available() {
+    for (isa, code) in Isa::available()
+        .into_iter()
+        .flat_map(|isa| Code::ALL.map(|code| (isa, code)))
+    {
+        let isa = (isa, code);
         let mut lanes = recorder(runs.clone());
-        assert!(run_lanes_on(isa, &mut lanes));
+        assert!(run_lanes_code(isa.0, isa.1, &mut lanes));
         for (r, (episodes, outcome, q)) in scalar.iter().enumerate() {
             assert_eq!(
                 &lanes.episodes[r], episodes,

@@ -269,7 +269,7 @@ pub fn dispatch<K: Kernel>(isa: Isa, kernel: K) -> K::Output {
         "this processor has no {isa:?} (or {ISA_VARIABLE} rules it out)"
     );
     match isa {
-        Isa::Baseline => kernel.run::<Wide<4>>(),
+        Isa::Baseline => kernel.run::<BaselineLanes>(),
         // SAFETY: the processor has AVX2 (asserted above).
         #[cfg(target_arch = "x86_64")]
         Isa::Avx2 => unsafe { on_avx2::<avx2::Avx2, K>(kernel) },
@@ -278,8 +278,40 @@ pub fn dispatch<K: Kernel>(isa: Isa, kernel: K) -> K::Output {
     }
 }
 
+/// The lane type of the baseline instruction set. On x86-64 (SSE2) one lane: SSE2 has no
+/// 64-bit integer compare or blend, so portable lanes of four measured slower there than one
+/// lane at a time (benches/README.md); elsewhere (NEON) the portable lanes of four.
+#[cfg(target_arch = "x86_64")]
+type BaselineLanes = Scalar;
+#[cfg(not(target_arch = "x86_64"))]
+type BaselineLanes = Wide<4>;
+
+/// Which lane code a kernel runs on an instruction set.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Code {
+    /// What sweeps run ([`dispatch`]): the AVX2 specialisation, or the baseline's lane type.
+    Chosen,
+    /// The portable lanes of four ([`Wide<4>`]), compiled for the instruction set: what the
+    /// choices are measured against (benches) and tested against (the equivalence tests run
+    /// both).
+    Portable,
+}
+
+impl Code {
+    /// Both, the chosen code first.
+    pub const ALL: [Code; 2] = [Code::Chosen, Code::Portable];
+}
+
+/// [`dispatch`] or [`dispatch_portable`], as `code` says.
+pub fn dispatch_code<K: Kernel>(isa: Isa, code: Code, kernel: K) -> K::Output {
+    match code {
+        Code::Chosen => dispatch(isa, kernel),
+        Code::Portable => dispatch_portable(isa, kernel),
+    }
+}
+
 /// [`dispatch`] with the portable [`Wide<4>`] on every instruction set, the AVX2
-/// specialisation left out: what the specialisation is measured against (benches).
+/// specialisation and the baseline's choice left out.
 ///
 /// # Panics
 /// If this processor lacks `isa`.
@@ -337,8 +369,12 @@ mod tests {
         for isa in Isa::available() {
             let wide = dispatch(isa, Squares(100));
             assert_eq!(wide[0].to_bits(), one[0].to_bits(), "{isa:?}");
-            let expected: f64 = (0..100).map(|k| (f64::from(k) + 1.5).powi(2)).sum();
-            assert_eq!(wide[3], expected);
+            for (lane, &value) in wide.iter().enumerate() {
+                let expected: f64 = (0..100)
+                    .map(|k| (f64::from(k) + lane as f64 * 0.5).powi(2))
+                    .sum();
+                assert_eq!(value, expected, "{isa:?} lane {lane}");
+            }
         }
     }
 }

@@ -21,7 +21,7 @@ use crate::env::boxes::Boxes;
 use crate::env::cartpole::{CartPoleParams, CartPoleState};
 pub use crate::lanes::Isa;
 use crate::lanes::rng::Xoshiro;
-use crate::lanes::{Floats, Kernel, Lanes, Real, Wide, dispatch};
+use crate::lanes::{Code, Floats, Kernel, Lanes, Real, Wide, dispatch_code};
 use crate::lanes::{Mask, Word};
 use crate::seed::RunSeeds;
 use crate::seed::{Stream, xoshiro_state};
@@ -79,6 +79,18 @@ pub fn run_lanes_on<'t, 'a: 't, R: Rule>(
     isa: Isa,
     control: &mut dyn LaneControl<'t, 'a, R>,
 ) -> bool {
+    run_lanes_code(isa, Code::Chosen, control)
+}
+
+/// [`run_lanes_on`] with the lane code `code` (the portable lanes for tests and benches).
+///
+/// # Panics
+/// As [`run_lanes_on`].
+pub fn run_lanes_code<'t, 'a: 't, R: Rule>(
+    isa: Isa,
+    code: Code,
+    control: &mut dyn LaneControl<'t, 'a, R>,
+) -> bool {
     struct Run<'c, 't, 'a, R>(&'c mut dyn LaneControl<'t, 'a, R>);
     impl<'t, 'a: 't, R: Rule> Kernel for Run<'_, 't, 'a, R> {
         type Output = bool;
@@ -87,7 +99,7 @@ pub fn run_lanes_on<'t, 'a: 't, R: Rule>(
             Group::<L, R>::default().run(self.0)
         }
     }
-    dispatch(isa, Run(control))
+    dispatch_code(isa, code, Run(control))
 }
 
 /// Where a lane's run stands.
@@ -163,7 +175,9 @@ const IDLE_ROW: [f64; 3] = [0.0; 3];
 /// The lanes and their states.
 struct Group<'t, 'a, L: Lanes, R> {
     lanes: [Option<Lane<'t, 'a, R>>; LANES],
-    halves: [Half<L>; 2],
+    /// The lanes' parameters and generators, `L::WIDTH` lanes to each (the first
+    /// `LANES / L::WIDTH` are used).
+    halves: [Half<L>; LANES],
     states: LaneStates,
     /// The physics and the rule every run shares (from the first run).
     params: Option<CartPoleParams>,
@@ -175,10 +189,15 @@ struct Group<'t, 'a, L: Lanes, R> {
 
 impl<L: Lanes, R> Default for Group<'_, '_, L, R> {
     fn default() -> Self {
-        const { assert!(2 * L::WIDTH == LANES, "two halves of four lanes") };
+        const {
+            assert!(
+                LANES.is_multiple_of(L::WIDTH),
+                "the lanes split into parts of L's width"
+            )
+        };
         Group {
             lanes: std::array::from_fn(|_| None),
-            halves: [Half::new(), Half::new()],
+            halves: std::array::from_fn(|_| Half::new()),
             states: [Floats::splat(0.0); 4],
             params: None,
             rule: None,
@@ -206,7 +225,7 @@ impl<'t, 'a: 't, L: Lanes, R: Rule> Group<'t, 'a, L, R> {
             .params
             .filter(|_| self.lanes.iter().any(Option::is_some))
         {
-            for h in 0..2 {
+            for h in 0..LANES / L::WIDTH {
                 self.choose(h, &mut force);
             }
             self.states = params.advance::<Wide<LANES>>(self.states, Floats(force));
@@ -236,7 +255,7 @@ impl<'t, 'a: 't, L: Lanes, R: Rule> Group<'t, 'a, L, R> {
                         .arrive(state_of(&self.states, i), boxes[i])
                 });
             }
-            for h in 0..2 {
+            for h in 0..LANES / L::WIDTH {
                 self.learn(h, &steps);
             }
             for (i, step) in steps.iter().enumerate() {
@@ -250,15 +269,15 @@ impl<'t, 'a: 't, L: Lanes, R: Rule> Group<'t, 'a, L, R> {
         true
     }
 
-    /// The actions of half `h` (lanes 4h .. 4h + 4) and their forces: the behaviour policy in
+    /// The actions of part `h` (lanes `h·w .. (h + 1)·w`, w the width of `L`) and their forces: the behaviour policy in
     /// the training lanes, the greedy policy (lowest index on ties) in the evaluating ones.
     #[inline(always)]
     fn choose(&mut self, h: usize, force: &mut [f64; LANES]) {
         let width = L::WIDTH;
         let lanes = &mut self.lanes[h * width..(h + 1) * width];
-        let rows: [&[f64; 3]; 4] = std::array::from_fn(|j| match &lanes[j] {
-            Some(lane) => lane.learner.q().row(lane.s),
-            None => &IDLE_ROW,
+        let rows: [&[f64; 3]; 4] = std::array::from_fn(|j| match lanes.get(j) {
+            Some(Some(lane)) => lane.learner.q().row(lane.s),
+            _ => &IDLE_ROW,
         });
         let q = L::columns(&rows[..width]);
         let training = L::M::from_fn(
@@ -297,7 +316,7 @@ impl<'t, 'a: 't, L: Lanes, R: Rule> Group<'t, 'a, L, R> {
         }
     }
 
-    /// The rule's update in the training lanes of half `h`, each lane having taken its action
+    /// The rule's update in the training lanes of part `h`, each lane having taken its action
     /// in its box and made the transition `steps[i]`.
     #[inline(always)]
     fn learn(&mut self, h: usize, steps: &[Option<Transition>; LANES]) {
@@ -312,8 +331,8 @@ impl<'t, 'a: 't, L: Lanes, R: Rule> Group<'t, 'a, L, R> {
         let Some(rule) = self.rule else {
             return;
         };
-        let next: [&[f64; 3]; 4] = std::array::from_fn(|j| match (&lanes[j], &steps[j]) {
-            (Some(lane), Some(step)) => lane.learner.q().row(step.box_index),
+        let next: [&[f64; 3]; 4] = std::array::from_fn(|j| match (lanes.get(j), steps.get(j)) {
+            (Some(Some(lane)), Some(Some(step))) => lane.learner.q().row(step.box_index),
             _ => &IDLE_ROW,
         });
         let value = rule.value::<L, 3>(&L::columns(&next[..width]), &NextState::unadvised());

@@ -3,8 +3,9 @@
 //! ([`crate::agent::policy`], [`crate::agent::rule`]); only the table lookups are per lane.
 //!
 //! The same code runs one training alone (`N` = 1: [`GridTraining::run_until`]) and many side
-//! by side (`N` = [`LANES`], compiled for every instruction set through
-//! [`crate::lanes::dispatch`]): each run draws only from its own generators and each lane
+//! by side ([`LANES`] in groups of four, compiled for every instruction set through
+//! [`crate::lanes::dispatch`]; on the baseline of x86-64, whose lane type is one wide, one at a
+//! time): each run draws only from its own generators and each lane
 //! performs the scalar operations in the same order, so every run's episodes, evaluations,
 //! outcome and Q-table are the same bits at either width, whatever ran beside it
 //! (`tests/grid_lanes.rs`).
@@ -21,7 +22,7 @@ use crate::agent::rule::{NextState, QLearning, Rule, target, update};
 use crate::env::gridworld::{GridWorld, N_ACTIONS};
 pub use crate::lanes::Isa;
 use crate::lanes::rng::Xoshiro;
-use crate::lanes::{Kernel, Lanes, Mask, Real, Word, dispatch};
+use crate::lanes::{Code, Kernel, Lanes, Mask, Real, Word, dispatch_code};
 use crate::seed::{RunSeeds, Stream, xoshiro_state};
 use crate::supervisor::NO_ADVICE;
 
@@ -66,15 +67,34 @@ pub fn run_grid_lanes_on<'t, 'a: 't, R: Rule>(
     isa: Isa,
     control: &mut dyn GridLaneControl<'t, 'a, R>,
 ) -> bool {
+    run_grid_lanes_code(isa, Code::Chosen, control)
+}
+
+/// [`run_grid_lanes_on`] with the lane code `code` (the portable lanes for tests and benches).
+///
+/// # Panics
+/// As [`run_grid_lanes_on`].
+pub fn run_grid_lanes_code<'t, 'a: 't, R: Rule>(
+    isa: Isa,
+    code: Code,
+    control: &mut dyn GridLaneControl<'t, 'a, R>,
+) -> bool {
     struct Run<'c, 't, 'a, R: Rule>(&'c mut dyn GridLaneControl<'t, 'a, R>);
     impl<'t, 'a: 't, R: Rule> Kernel for Run<'_, 't, 'a, R> {
         type Output = bool;
         #[inline(always)]
         fn run<L: Lanes>(self) -> bool {
-            drive::<L, 4, GROUPS, R>(self.0)
+            // LANES runs at once in groups of four lanes; where the lane type is one wide
+            // (the baseline instruction set of x86-64, `lanes::dispatch`) one run at a time,
+            // which measured faster than eight side by side there (benches/README.md).
+            if L::WIDTH == 1 {
+                drive::<L, 1, 1, R>(self.0)
+            } else {
+                drive::<L, 4, GROUPS, R>(self.0)
+            }
         }
     }
-    dispatch(isa, Run(control))
+    dispatch_code(isa, code, Run(control))
 }
 
 /// The runs `control` hands out, `G` groups of `N` lanes (the width of `L`) at a time.
@@ -344,7 +364,7 @@ unsafe fn row(q: &[[f64; N_ACTIONS]], s: usize) -> &[f64; N_ACTIONS] {
 
 impl<'t, 'a, L: Lanes, const N: usize, R: Rule> Group<'t, 'a, L, N, R> {
     pub(super) fn new(world: &GridWorld, rule: R) -> Self {
-        const { assert!(N == L::WIDTH, "a group holds one lane per lane of L") };
+        assert!(N == L::WIDTH, "a group holds one lane per lane of L");
         Group {
             explore: Xoshiro::from_states(|_| [0; 4]),
             supervise: Xoshiro::from_states(|_| [0; 4]),
@@ -361,6 +381,7 @@ impl<'t, 'a, L: Lanes, const N: usize, R: Rule> Group<'t, 'a, L, N, R> {
     }
 
     /// Seeds lane `l`'s generators with `explore` and `supervise`.
+    #[inline(always)]
     fn seed(&mut self, l: usize, explore: u64, supervise: u64) {
         self.explore.set_lane(l, xoshiro_state(explore));
         self.supervise.set_lane(l, xoshiro_state(supervise));
@@ -414,16 +435,19 @@ impl<'t, 'a, L: Lanes, const N: usize, R: Rule> Group<'t, 'a, L, N, R> {
     }
 
     /// Lane `l` (its run finished) stepping idle: it starts over every step.
+    #[inline(always)]
     fn idle(&mut self, l: usize) {
         self.last_step = self.last_step.with_lane(l, 0);
     }
 
     /// The steps and return of lane `l`'s episode so far.
+    #[inline(always)]
     pub(super) fn so_far(&self, l: usize) -> (u32, f64) {
         (self.steps.lane(l) as u32, self.returns.lane(l))
     }
 
     /// Begins training episode `episode` in lane `l`. Returns `false` when abandoned.
+    #[inline(always)]
     fn begin(
         &mut self,
         l: usize,
@@ -439,6 +463,7 @@ impl<'t, 'a, L: Lanes, const N: usize, R: Rule> Group<'t, 'a, L, N, R> {
 
     /// Lane `l` at the start of training episode `episode`: its advice, the start state,
     /// no steps yet, and its generators restarted if they are per episode.
+    #[inline(always)]
     pub(super) fn begin_episode(&mut self, l: usize, episode: u32) {
         let (_, t, seeds) = self.lanes[l].run.expect("an active lane");
         let lane = &mut self.lanes[l];
