@@ -10,9 +10,7 @@ use srl::env::gridworld::{GridMap, GridWorld};
 use srl::lanes::{Code, Isa};
 use srl::seed::{RunSeeds, stable_key};
 use srl::supervisor::WaypointSet;
-use srl::train::grid::lanes::{
-    GridLaneControl, GridLaneRun, run_grid_lanes, run_grid_lanes_code, run_grid_lanes_on,
-};
+use srl::train::grid::lanes::{GridLaneControl, GridLaneRun, run_grid_lanes, run_grid_lanes_code};
 use srl::train::{Bootstrap, GridEpisode, GridOutcome, GridTraining, Streams};
 
 /// Hands out runs in order and records what the lanes report.
@@ -270,17 +268,29 @@ fn grid_lanes_stop_taking_runs_and_can_be_abandoned() {
     );
 
     for isa in Isa::available() {
-        let mut abandoned = recorder(runs.clone());
-        abandoned.abandon_after = Some(100);
-        assert!(!run_grid_lanes_on(isa, &mut abandoned));
-        assert_eq!(
-            abandoned.episodes_seen, 100,
-            "{isa:?}: dropped at the next episode"
-        );
-        // Side by side, no run had finished its 60 episodes.
-        assert!(
-            abandoned.outcomes.iter().all(Option::is_none),
-            "{isa:?}: no run had finished"
-        );
+        for code in Code::ALL {
+            let mut abandoned = recorder(runs.clone());
+            abandoned.abandon_after = Some(100);
+            assert!(!run_grid_lanes_code(isa, code, &mut abandoned));
+            assert_eq!(
+                abandoned.episodes_seen, 100,
+                "{isa:?} {code:?}: dropped at the next episode"
+            );
+            // A run finished before the stop is reported whole; the runs in flight are
+            // dropped, their outcomes never reported.
+            for (r, outcome) in abandoned.outcomes.iter().enumerate() {
+                let seen = abandoned.episodes[r].len();
+                match outcome {
+                    Some(_) => assert_eq!(seen, 60, "{isa:?} {code:?}: run {r}"),
+                    None => assert!(seen < 60, "{isa:?} {code:?}: run {r}"),
+                }
+            }
+            // Eight side by side (four lanes, two groups), no run had finished its 60
+            // episodes; one at a time (the one-wide lanes of x86-64's baseline), the first had.
+            let finished = abandoned.outcomes.iter().filter(|o| o.is_some()).count();
+            let side_by_side =
+                code == Code::Portable || isa == Isa::Avx2 || !cfg!(target_arch = "x86_64");
+            assert_eq!(finished, usize::from(!side_by_side), "{isa:?} {code:?}");
+        }
     }
 }
