@@ -154,11 +154,16 @@ pub fn run_sweep(
                 let mut s = seen.lock().expect("progress");
                 std::mem::replace(&mut s.1, false).then_some(s.0)
             };
-            if let (Some(callable), Some(now)) = (&progress, update)
-                && let Err(e) = callable.call1(py, (now.done, now.total))
-            {
-                flags.stop.store(true, Ordering::SeqCst);
-                raised = Some(e);
+            if let (Some(callable), Some(now)) = (&progress, update) {
+                // A signal that arrived while the callable ran is taken now, before the
+                // next wait (the sweep could end within it).
+                if let Err(e) = callable
+                    .call1(py, (now.done, now.total))
+                    .and_then(|_| py.check_signals())
+                {
+                    flags.stop.store(true, Ordering::SeqCst);
+                    raised = Some(e);
+                }
             }
         }
     });

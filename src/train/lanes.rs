@@ -21,7 +21,7 @@ use crate::env::boxes::Boxes;
 use crate::env::cartpole::{CartPoleParams, CartPoleState};
 pub use crate::lanes::Isa;
 use crate::lanes::rng::Xoshiro;
-use crate::lanes::{Code, Floats, Kernel, Lanes, Real, Wide, dispatch_code};
+use crate::lanes::{Code, Floats, Kernel, Lanes, Real, Wide, dispatch, dispatch_code};
 use crate::lanes::{Mask, Word};
 use crate::seed::RunSeeds;
 use crate::seed::{Stream, xoshiro_state};
@@ -79,7 +79,9 @@ pub fn run_lanes_on<'t, 'a: 't, R: Rule>(
     isa: Isa,
     control: &mut dyn LaneControl<'t, 'a, R>,
 ) -> bool {
-    run_lanes_code(isa, Code::Chosen, control)
+    // Not through `dispatch_code`: the portable kernels are compiled only where they are asked
+    // for (tests, benches).
+    dispatch(isa, Run(control))
 }
 
 /// [`run_lanes_on`] with the lane code `code` (the portable lanes for tests and benches).
@@ -91,15 +93,18 @@ pub fn run_lanes_code<'t, 'a: 't, R: Rule>(
     code: Code,
     control: &mut dyn LaneControl<'t, 'a, R>,
 ) -> bool {
-    struct Run<'c, 't, 'a, R>(&'c mut dyn LaneControl<'t, 'a, R>);
-    impl<'t, 'a: 't, R: Rule> Kernel for Run<'_, 't, 'a, R> {
-        type Output = bool;
-        #[inline(always)]
-        fn run<L: Lanes>(self) -> bool {
-            Group::<L, R>::default().run(self.0)
-        }
-    }
     dispatch_code(isa, code, Run(control))
+}
+
+/// The lanes as a kernel, for the dispatch.
+struct Run<'c, 't, 'a, R>(&'c mut dyn LaneControl<'t, 'a, R>);
+
+impl<'t, 'a: 't, R: Rule> Kernel for Run<'_, 't, 'a, R> {
+    type Output = bool;
+    #[inline(always)]
+    fn run<L: Lanes>(self) -> bool {
+        Group::<L, R>::default().run(self.0)
+    }
 }
 
 /// Where a lane's run stands.

@@ -22,7 +22,7 @@ use crate::agent::rule::{NextState, QLearning, Rule, target, update};
 use crate::env::gridworld::{GridWorld, N_ACTIONS};
 pub use crate::lanes::Isa;
 use crate::lanes::rng::Xoshiro;
-use crate::lanes::{Code, Kernel, Lanes, Mask, Real, Word, dispatch_code};
+use crate::lanes::{Code, Kernel, Lanes, Mask, Real, Word, dispatch, dispatch_code};
 use crate::seed::{RunSeeds, Stream, xoshiro_state};
 use crate::supervisor::NO_ADVICE;
 
@@ -67,7 +67,9 @@ pub fn run_grid_lanes_on<'t, 'a: 't, R: Rule>(
     isa: Isa,
     control: &mut dyn GridLaneControl<'t, 'a, R>,
 ) -> bool {
-    run_grid_lanes_code(isa, Code::Chosen, control)
+    // Not through `dispatch_code`: the portable kernels are compiled only where they are asked
+    // for (tests, benches).
+    dispatch(isa, Run(control))
 }
 
 /// [`run_grid_lanes_on`] with the lane code `code` (the portable lanes for tests and benches).
@@ -79,22 +81,25 @@ pub fn run_grid_lanes_code<'t, 'a: 't, R: Rule>(
     code: Code,
     control: &mut dyn GridLaneControl<'t, 'a, R>,
 ) -> bool {
-    struct Run<'c, 't, 'a, R: Rule>(&'c mut dyn GridLaneControl<'t, 'a, R>);
-    impl<'t, 'a: 't, R: Rule> Kernel for Run<'_, 't, 'a, R> {
-        type Output = bool;
-        #[inline(always)]
-        fn run<L: Lanes>(self) -> bool {
-            // LANES runs at once in groups of four lanes; where the lane type is one wide
-            // (the baseline instruction set of x86-64, `lanes::dispatch`) one run at a time,
-            // which measured faster than eight side by side there (benches/README.md).
-            if L::WIDTH == 1 {
-                drive::<L, 1, 1, R>(self.0)
-            } else {
-                drive::<L, 4, GROUPS, R>(self.0)
-            }
+    dispatch_code(isa, code, Run(control))
+}
+
+/// The lanes as a kernel, for the dispatch.
+struct Run<'c, 't, 'a, R: Rule>(&'c mut dyn GridLaneControl<'t, 'a, R>);
+
+impl<'t, 'a: 't, R: Rule> Kernel for Run<'_, 't, 'a, R> {
+    type Output = bool;
+    #[inline(always)]
+    fn run<L: Lanes>(self) -> bool {
+        // LANES runs at once in groups of four lanes; where the lane type is one wide (the
+        // baseline instruction set of x86-64, `lanes::dispatch`) one run at a time, which
+        // measured faster than eight side by side there (benches/README.md).
+        if L::WIDTH == 1 {
+            drive::<L, 1, 1, R>(self.0)
+        } else {
+            drive::<L, 4, GROUPS, R>(self.0)
         }
     }
-    dispatch_code(isa, code, Run(control))
 }
 
 /// The runs `control` hands out, `G` groups of `N` lanes (the width of `L`) at a time.
