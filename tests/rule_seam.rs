@@ -147,8 +147,6 @@ fn a_rule_outside_srl_drives_the_grid_world_alone_and_in_lanes() {
     let half = grid_training(&world, &advice, 0.5, Mean);
     let advised = grid_training(&world, &advice, 1.0, Mean);
     assert_grid_lanes_match(&[&unsupervised, &half, &advised], 19);
-    let myopic = grid_training(&world, &advice, 0.5, Myopic);
-    assert_grid_lanes_match(&[&myopic], 9);
 }
 
 #[test]

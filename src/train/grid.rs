@@ -266,7 +266,7 @@ impl<'a, R: Rule> GridTraining<'a, R> {
             on_episode,
             done: None,
         };
-        if !lanes::drive::<Scalar, 1, 1, R>(&mut one) {
+        if !lanes::drive::<Scalar, R>(&mut one) {
             return None;
         }
         one.done
@@ -298,7 +298,7 @@ impl<'a, R: Rule> GridTraining<'a, R> {
 /// A grid-world agent in training, one episode at a time (benchmarks drive it; a run is
 /// [`GridTraining::run`]).
 pub struct GridLearner<'t, 'a, R> {
-    group: Group<'t, 'a, Scalar, 1, R>,
+    group: Group<'t, 'a, Scalar, R>,
     tables: Tables<'t>,
     episode: u32,
 }

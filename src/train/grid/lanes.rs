@@ -31,10 +31,13 @@ pub type GridLaneRun<'t, 'a, R = QLearning> = (u64, &'t GridTraining<'a, R>, Run
 
 /// How many runs step together in a sweep: two groups of four (an AVX2 register of each kind
 /// per group), so that the per-lane loads of one group hide the other's latency.
-pub const LANES: usize = GROUPS * 4;
+pub const LANES: usize = GROUPS * GROUP_LANES;
 
 /// Groups of four lanes ticked in turn.
 const GROUPS: usize = 2;
+
+/// The lanes of a group: the widest lane type's width.
+const GROUP_LANES: usize = 4;
 
 /// What the lanes ask for and report while they run.
 pub trait GridLaneControl<'t, 'a, R: Rule = QLearning> {
@@ -91,20 +94,16 @@ impl<'t, 'a: 't, R: Rule> Kernel for Run<'_, 't, 'a, R> {
     type Output = bool;
     #[inline(always)]
     fn run<L: Lanes>(self) -> bool {
-        // LANES runs at once in groups of four lanes; where the lane type is one wide (the
-        // baseline instruction set of x86-64, `lanes::dispatch`) one run at a time, which
-        // measured faster than eight side by side there (benches/README.md).
-        if L::WIDTH == 1 {
-            drive::<L, 1, 1, R>(self.0)
-        } else {
-            drive::<L, 4, GROUPS, R>(self.0)
-        }
+        drive::<L, R>(self.0)
     }
 }
 
-/// The runs `control` hands out, `G` groups of `N` lanes (the width of `L`) at a time.
+/// The runs `control` hands out, [`GROUPS`] groups of lanes as wide as `L` at a time; where
+/// `L` is one wide (one run alone, and the baseline instruction set of x86-64,
+/// `lanes::dispatch`) one run at a time, which measured faster than eight side by side there
+/// (benches/README.md).
 #[inline(always)]
-pub(super) fn drive<'t, 'a: 't, L: Lanes, const N: usize, const G: usize, R: Rule>(
+pub(super) fn drive<'t, 'a: 't, L: Lanes, R: Rule>(
     control: &mut dyn GridLaneControl<'t, 'a, R>,
 ) -> bool {
     let Some(first) = control.next_run() else {
@@ -113,13 +112,14 @@ pub(super) fn drive<'t, 'a: 't, L: Lanes, const N: usize, const G: usize, R: Rul
     let world = first.1.world;
     let rule = first.1.rule;
     let tables = Tables::new(world);
-    let mut groups: [Group<'t, 'a, L, N, R>; G] = std::array::from_fn(|_| Group::new(world, rule));
+    let used = if L::WIDTH == 1 { 1 } else { GROUPS };
+    let mut groups: Vec<Group<'t, 'a, L, R>> = (0..used).map(|_| Group::new(world, rule)).collect();
     let mut pending = Some(first);
     let mut exhausted = false;
     loop {
         // Every idle lane takes the next run.
         for group in groups.iter_mut() {
-            for l in 0..N {
+            for l in 0..L::WIDTH {
                 while group.lanes[l].run.is_none() && !exhausted {
                     let Some(run) = pending.take().or_else(|| control.next_run()) else {
                         exhausted = true;
@@ -150,7 +150,7 @@ pub(super) fn drive<'t, 'a: 't, L: Lanes, const N: usize, const G: usize, R: Rul
             if ended == 0 {
                 continue;
             }
-            for l in 0..N {
+            for l in 0..L::WIDTH {
                 if ended >> l & 1 == 0 {
                     continue;
                 }
@@ -291,7 +291,7 @@ impl<'t, 'a, R: Rule> Lane<'t, 'a, R> {
 
 /// `N` lanes (the width of `L`): the generators and parameters as lane vectors, the rest per
 /// lane.
-pub(super) struct Group<'t, 'a, L: Lanes, const N: usize, R> {
+pub(super) struct Group<'t, 'a, L: Lanes, R> {
     /// The exploration and supervisor streams.
     explore: Xoshiro<L::U>,
     supervise: Xoshiro<L::U>,
@@ -307,7 +307,8 @@ pub(super) struct Group<'t, 'a, L: Lanes, const N: usize, R> {
     steps: L::U,
     returns: L::F,
     last_step: L::U,
-    lanes: [Lane<'t, 'a, R>; N],
+    /// One per lane of `L` (the rest, up to [`GROUP_LANES`], unused and empty).
+    lanes: [Lane<'t, 'a, R>; GROUP_LANES],
 }
 
 /// The world's transition and reward tables, checked once so that the ticks can index them
@@ -367,9 +368,14 @@ unsafe fn row(q: &[[f64; N_ACTIONS]], s: usize) -> &[f64; N_ACTIONS] {
     unsafe { q.get_unchecked(s) }
 }
 
-impl<'t, 'a, L: Lanes, const N: usize, R: Rule> Group<'t, 'a, L, N, R> {
+impl<'t, 'a, L: Lanes, R: Rule> Group<'t, 'a, L, R> {
     pub(super) fn new(world: &GridWorld, rule: R) -> Self {
-        assert!(N == L::WIDTH, "a group holds one lane per lane of L");
+        const {
+            assert!(
+                L::WIDTH <= GROUP_LANES,
+                "a group holds one lane per lane of L"
+            )
+        };
         Group {
             explore: Xoshiro::from_states(|_| [0; 4]),
             supervise: Xoshiro::from_states(|_| [0; 4]),
@@ -381,7 +387,11 @@ impl<'t, 'a, L: Lanes, const N: usize, R: Rule> Group<'t, 'a, L, N, R> {
             steps: L::U::splat(0),
             returns: L::F::splat(0.0),
             last_step: L::U::splat(0),
-            lanes: std::array::from_fn(|_| Lane::idle(world.n_states(), world.start())),
+            // The lanes past the width of `L` are never touched: they hold no table.
+            lanes: std::array::from_fn(|l| {
+                let states = if l < L::WIDTH { world.n_states() } else { 0 };
+                Lane::idle(states, world.start())
+            }),
         }
     }
 
@@ -495,10 +505,10 @@ impl<'t, 'a, L: Lanes, const N: usize, R: Rule> Group<'t, 'a, L, N, R> {
     /// Returns the lanes whose episode ended, as bits.
     #[inline(always)]
     pub(super) fn tick(&mut self, tables: &Tables<'_>) -> u32 {
-        let mut advice = [0u64; N];
-        let mut rows: [&[f64; N_ACTIONS]; N] = [&[0.0; N_ACTIONS]; N];
+        let mut advice = [0u64; GROUP_LANES];
+        let mut rows: [&[f64; N_ACTIONS]; GROUP_LANES] = [&[0.0; N_ACTIONS]; GROUP_LANES];
         let mut watched = 0u32;
-        for (l, lane) in self.lanes.iter().enumerate() {
+        for (l, lane) in self.lanes[..L::WIDTH].iter().enumerate() {
             let s = lane.state;
             // SAFETY: every state is below n_states (`Tables`), the rows of every lane's
             // table and the entries of its advice table and watch set.
@@ -513,7 +523,7 @@ impl<'t, 'a, L: Lanes, const N: usize, R: Rule> Group<'t, 'a, L, N, R> {
         // ε-greedy, ties broken at random.
         let advice = L::U::from_fn(|l| advice[l]);
         let advised = !advice.equal(L::U::splat(u64::from(NO_ADVICE)));
-        let q = L::columns(&rows);
+        let q = L::columns(&rows[..L::WIDTH]);
         let choice = choose::<L, N_ACTIONS>(
             &q,
             // Every lane chooses: an idle lane's draws are forgotten when it starts a run.
@@ -526,18 +536,18 @@ impl<'t, 'a, L: Lanes, const N: usize, R: Rule> Group<'t, 'a, L, N, R> {
             &mut self.supervise,
         );
         let chosen = choice.taken(advice);
-        let mut action = [0u64; N];
-        chosen.store(&mut action);
+        let mut action = [0u64; GROUP_LANES];
+        chosen.store(&mut action[..L::WIDTH]);
 
         // The transition and the values the target needs, lane by lane.
-        let mut reward = [0.0; N];
-        let mut next_rows: [&[f64; N_ACTIONS]; N] = [&[0.0; N_ACTIONS]; N];
-        let mut advised_value = [0.0; N];
-        let mut advised_next = [false; N];
-        let mut old = [0.0; N];
-        let mut terminal = [false; N];
-        let mut next = [0usize; N];
-        for (l, lane) in self.lanes.iter().enumerate() {
+        let mut reward = [0.0; GROUP_LANES];
+        let mut next_rows: [&[f64; N_ACTIONS]; GROUP_LANES] = [&[0.0; N_ACTIONS]; GROUP_LANES];
+        let mut advised_value = [0.0; GROUP_LANES];
+        let mut advised_next = [false; GROUP_LANES];
+        let mut old = [0.0; GROUP_LANES];
+        let mut terminal = [false; GROUP_LANES];
+        let mut next = [0usize; GROUP_LANES];
+        for (l, lane) in self.lanes[..L::WIDTH].iter().enumerate() {
             let (s, a) = (lane.state, action[l] as usize & 3);
             // SAFETY: s is a state (below n_states), and so is the state it leads to.
             let (n, r) = unsafe { tables.step(s, a) };
@@ -555,7 +565,7 @@ impl<'t, 'a, L: Lanes, const N: usize, R: Rule> Group<'t, 'a, L, N, R> {
         }
         let reward = L::F::from_fn(|l| reward[l]);
         let value = self.rule.value::<L, N_ACTIONS>(
-            &L::columns(&next_rows),
+            &L::columns(&next_rows[..L::WIDTH]),
             &NextState {
                 advised: L::M::from_fn(|l| advised_next[l]),
                 advised_value: L::F::from_fn(|l| advised_value[l]),
@@ -581,9 +591,9 @@ impl<'t, 'a, L: Lanes, const N: usize, R: Rule> Group<'t, 'a, L, N, R> {
         self.steps = self.steps.add(L::U::splat(1));
         self.returns = self.returns + reward;
         let ended = terminal | self.steps.greater(self.last_step);
-        let mut new_values = [0.0; N];
-        new.store(&mut new_values);
-        for (l, lane) in self.lanes.iter_mut().enumerate() {
+        let mut new_values = [0.0; GROUP_LANES];
+        new.store(&mut new_values[..L::WIDTH]);
+        for (l, lane) in self.lanes[..L::WIDTH].iter_mut().enumerate() {
             let s = lane.state;
             debug_assert!(s < lane.q.len());
             // SAFETY: s is a state.
