@@ -97,8 +97,14 @@ def test_ctrl_c_stops_the_sweep_keeps_every_finished_run_and_resumes(tmp_path):
         if done > 0:
             os.kill(os.getpid(), signal.SIGINT)  # Ctrl-C, as the terminal sends it
 
-    with pytest.raises(KeyboardInterrupt) as stopped:
-        srl.sweep(big, out=out, jobs=2, progress=progress)
+    # Python's own Ctrl-C handler, as in a terminal: a shell that starts the tests in the
+    # background leaves SIGINT ignored, and Python then installs none.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with pytest.raises(KeyboardInterrupt) as stopped:
+            srl.sweep(big, out=out, jobs=2, progress=progress)
+    finally:
+        signal.signal(signal.SIGINT, previous)
     message = str(stopped.value)
     assert "runs are saved in" in message and "resume=True" in message
     saved = int(message.split("interrupted: ")[1].split(" of ")[0])
