@@ -86,16 +86,18 @@ fn assert_lanes_match(trainings: &[&GridTraining<'_>], runs: u64, label: &str) {
         .into_iter()
         .flat_map(|isa| Code::ALL.map(|code| (isa, code)))
     {
-        let isa = (isa, code);
         let mut lanes = recorder(runs.clone());
-        assert!(run_grid_lanes_code(isa.0, isa.1, &mut lanes));
+        assert!(run_grid_lanes_code(isa, code, &mut lanes));
         for (r, (episodes, outcome)) in scalar.iter().enumerate() {
             assert_eq!(
                 &lanes.episodes[r], episodes,
-                "{label} {isa:?}: run {r}'s episodes"
+                "{label} {isa:?} {code:?}: run {r}'s episodes"
             );
             let (lane_outcome, _) = lanes.outcomes[r].as_ref().expect("finished");
-            assert_eq!(lane_outcome, outcome, "{label} {isa:?}: run {r}'s outcome");
+            assert_eq!(
+                lane_outcome, outcome,
+                "{label} {isa:?} {code:?}: run {r}'s outcome"
+            );
         }
         let q: Vec<Vec<u64>> = lanes
             .outcomes
@@ -104,7 +106,7 @@ fn assert_lanes_match(trainings: &[&GridTraining<'_>], runs: u64, label: &str) {
             .collect();
         match &tables {
             None => tables = Some(q),
-            Some(first) => assert!(first == &q, "{label} {isa:?}: the Q-tables"),
+            Some(first) => assert!(first == &q, "{label} {isa:?} {code:?}: the Q-tables"),
         }
     }
 }

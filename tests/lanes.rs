@@ -214,17 +214,19 @@ fn assert_lanes_match(trainings: &[&CartPoleTraining<'_>], runs: u64, label: &st
         .into_iter()
         .flat_map(|isa| Code::ALL.map(|code| (isa, code)))
     {
-        let isa = (isa, code);
         let mut lanes = recorder(runs.clone());
-        assert!(run_lanes_code(isa.0, isa.1, &mut lanes));
+        assert!(run_lanes_code(isa, code, &mut lanes));
         for (r, (episodes, outcome, q)) in scalar.iter().enumerate() {
             assert_eq!(
                 &lanes.episodes[r], episodes,
-                "{label} {isa:?}: run {r}'s episodes"
+                "{label} {isa:?} {code:?}: run {r}'s episodes"
             );
             let (lane_outcome, lane_q) = lanes.outcomes[r].as_ref().expect("finished");
-            assert_eq!(lane_outcome, outcome, "{label} {isa:?}: run {r}'s outcome");
-            assert!(lane_q == q, "{label} {isa:?}: run {r}'s Q-table");
+            assert_eq!(
+                lane_outcome, outcome,
+                "{label} {isa:?} {code:?}: run {r}'s outcome"
+            );
+            assert!(lane_q == q, "{label} {isa:?} {code:?}: run {r}'s Q-table");
         }
     }
 }

@@ -96,28 +96,15 @@ pub(super) fn figures(
         }
     }
     let labels = varying_labels(cells);
-    let distribution = |m: usize, title: String, references: Vec<(f64, String)>| {
-        let dists: Vec<Distribution> = cells
-            .iter()
-            .map(|c| {
-                let s = &analysis.summaries[c.id][m];
-                Distribution {
-                    label: labels[c.id].clone(),
-                    observed: s.observed_values.clone(),
-                    censored: s.n - s.n_observed,
-                    supervised: !c.is_baseline(),
-                }
-            })
-            .collect();
-        Chart::Distribution {
+    let distribution =
+        |m: usize, title: String, references: Vec<(f64, String)>| Chart::Distribution {
             title,
             y_label: analysis.metrics[m].unit().into(),
             horizon: analysis.horizons[m],
-            cells: dists,
+            cells: metric_distributions(model, m, &labels),
             references,
             censoring: true,
-        }
-    };
+        };
     for m in analysis.with_figures() {
         let metric = analysis.metrics[m];
         let title = format!(
@@ -141,6 +128,23 @@ pub(super) fn figures(
     figures
 }
 
+/// Each cell's observed values of time-to-event metric `m` and its censored count.
+fn metric_distributions(model: &ReportModel, m: usize, labels: &[String]) -> Vec<Distribution> {
+    model
+        .cells
+        .iter()
+        .map(|c| {
+            let s = &model.analysis.summaries[c.id][m];
+            Distribution {
+                label: labels[c.id].clone(),
+                observed: s.observed_values.clone(),
+                censored: s.n - s.n_observed,
+                supervised: !c.is_baseline(),
+            }
+        })
+        .collect()
+}
+
 /// A world's distribution figure of one of its metrics or measures, from the report's numbers.
 fn distribution_figure(
     model: &ReportModel,
@@ -150,21 +154,8 @@ fn distribution_figure(
     let analysis = &model.analysis;
     let (cells, horizon, unit, censoring) =
         if let Some(m) = analysis.metrics.iter().position(|m| m.name() == d.metric) {
-            let cells = model
-                .cells
-                .iter()
-                .map(|c| {
-                    let s = &analysis.summaries[c.id][m];
-                    Distribution {
-                        label: labels[c.id].clone(),
-                        observed: s.observed_values.clone(),
-                        censored: s.n - s.n_observed,
-                        supervised: !c.is_baseline(),
-                    }
-                })
-                .collect();
             (
-                cells,
+                metric_distributions(model, m, labels),
                 analysis.horizons[m],
                 analysis.metrics[m].unit(),
                 true,

@@ -26,8 +26,8 @@ use crate::train::{CartPoleEpisode, CartPoleOutcome, CartPoleTask, CartPoleTrain
 
 use super::{
     Column, ColumnKind, CurveAccumulator, CurveInfo, CurveLayout, DistributionFigure, Entry,
-    FinishedRun, Horizon, LateFigure, Prepared, ReportInput, ReportParts, RunRecord, RunSpace,
-    Table, TimeMetric, TraceInfo, TraceRow, Value, ValueMeasure, World,
+    FinishedRun, Horizon, InFlight, LateFigure, Prepared, ReportInput, ReportParts, RunRecord,
+    RunSpace, Table, TimeMetric, TraceInfo, TraceRow, Value, ValueMeasure, World,
 };
 
 /// The cart-pole (tasks `cartpole-swingup` and `cartpole-balance`).
@@ -372,7 +372,7 @@ struct Runs<'c, 'x, R> {
     trainings: &'c [CartPoleTraining<'c, R>],
     cartpole: &'c CartPole<R>,
     next: &'x mut dyn FnMut() -> Option<u64>,
-    curves: Vec<(u64, Vec<CurveAccumulator>)>,
+    curves: InFlight<Vec<CurveAccumulator>>,
     abandon: &'x AtomicBool,
     done: &'x mut dyn FnMut(FinishedRun),
 }
@@ -381,7 +381,7 @@ impl<'c, R: Rule> LaneControl<'c, 'c, R> for Runs<'c, '_, R> {
     fn next_run(&mut self) -> Option<LaneRun<'c, 'c, R>> {
         let id = (self.next)()?;
         let (cell, replicate) = self.space.locate(id);
-        self.curves.push((id, self.cartpole.curves_of()));
+        self.curves.start(id, self.cartpole.curves_of());
         Some((
             id,
             &self.trainings[cell.id],
@@ -394,22 +394,12 @@ impl<'c, R: Rule> LaneControl<'c, 'c, R> for Runs<'c, '_, R> {
     }
 
     fn episode(&mut self, run: u64, episode: &CartPoleEpisode) {
-        let (_, curves) = self
-            .curves
-            .iter_mut()
-            .find(|(id, _)| *id == run)
-            .expect("a started run");
-        fold(curves, episode);
+        fold(self.curves.get_mut(run), episode);
     }
 
     fn finished(&mut self, run: u64, outcome: CartPoleOutcome, _: QTable<3>) {
         let (cell, replicate) = self.space.locate(run);
-        let at = self
-            .curves
-            .iter()
-            .position(|(id, _)| *id == run)
-            .expect("a started run");
-        let (_, curves) = self.curves.swap_remove(at);
+        let curves = self.curves.finish(run);
         let mut run = finished(self.space.blank_record(cell, replicate), outcome);
         run.curves = curves.into_iter().map(CurveAccumulator::finish).collect();
         (self.done)(run);
@@ -470,7 +460,7 @@ impl<R: Rule> Prepared for CartPole<R> {
             trainings: &trainings,
             cartpole: self,
             next,
-            curves: Vec::new(),
+            curves: InFlight::default(),
             abandon,
             done,
         })

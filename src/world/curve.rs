@@ -106,3 +106,49 @@ impl CurveAccumulator {
         self.sums
     }
 }
+
+/// What the runs in a world's lanes carry while they run (their curves), by run id: as many
+/// entries as there are lanes, so a search of a short list (made after every episode).
+#[derive(Debug)]
+pub struct InFlight<T> {
+    runs: Vec<(u64, T)>,
+}
+
+impl<T> Default for InFlight<T> {
+    fn default() -> Self {
+        InFlight { runs: Vec::new() }
+    }
+}
+
+impl<T> InFlight<T> {
+    /// Run `run` started, carrying `value`.
+    pub fn start(&mut self, run: u64, value: T) {
+        self.runs.push((run, value));
+    }
+
+    /// What run `run` carries.
+    ///
+    /// # Panics
+    /// If `run` was not started (or has finished).
+    pub fn get_mut(&mut self, run: u64) -> &mut T {
+        let (_, value) = self
+            .runs
+            .iter_mut()
+            .find(|(id, _)| *id == run)
+            .expect("a started run");
+        value
+    }
+
+    /// Run `run` finished: what it carried.
+    ///
+    /// # Panics
+    /// If `run` was not started (or has finished).
+    pub fn finish(&mut self, run: u64) -> T {
+        let at = self
+            .runs
+            .iter()
+            .position(|(id, _)| *id == run)
+            .expect("a started run");
+        self.runs.swap_remove(at).1
+    }
+}

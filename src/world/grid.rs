@@ -17,8 +17,8 @@ use crate::train::grid::lanes::{GridLaneControl, GridLaneRun, run_grid_lanes};
 use crate::train::{GridEpisode, GridOutcome, GridTraining};
 
 use super::{
-    Column, CurveAccumulator, CurveInfo, CurveLayout, Entry, FinishedRun, Horizon, Prepared,
-    ReportInput, ReportParts, RunRecord, RunSpace, Table, TimeMetric, World,
+    Column, CurveAccumulator, CurveInfo, CurveLayout, Entry, FinishedRun, Horizon, InFlight,
+    Prepared, ReportInput, ReportParts, RunRecord, RunSpace, Table, TimeMetric, World,
 };
 
 /// The grid world (task `gridworld`).
@@ -179,9 +179,8 @@ struct Runs<'g, 'c, R> {
     trainings: &'g [GridTraining<'g, R>],
     grid: &'g Grid<R>,
     next: &'c mut dyn FnMut() -> Option<u64>,
-    /// The curves of the runs in the lanes, by run id (as many as there are lanes, so a search
-    /// of a short list: the lookup is made after every episode).
-    curves: Vec<(u64, CurveAccumulator)>,
+    /// The curves of the runs in the lanes.
+    curves: InFlight<CurveAccumulator>,
     abandon: &'c AtomicBool,
     done: &'c mut dyn FnMut(FinishedRun),
 }
@@ -191,7 +190,7 @@ impl<'g, R: Rule> GridLaneControl<'g, 'g, R> for Runs<'g, '_, R> {
         let id = (self.next)()?;
         let (cell, replicate) = self.space.locate(id);
         self.curves
-            .push((id, CurveAccumulator::new(self.grid.curve_layout(0))));
+            .start(id, CurveAccumulator::new(self.grid.curve_layout(0)));
         Some((
             id,
             &self.trainings[cell.id],
@@ -204,22 +203,12 @@ impl<'g, R: Rule> GridLaneControl<'g, 'g, R> for Runs<'g, '_, R> {
     }
 
     fn episode(&mut self, run: u64, episode: &GridEpisode) {
-        let (_, curve) = self
-            .curves
-            .iter_mut()
-            .find(|(id, _)| *id == run)
-            .expect("a started run");
-        curve.push(episode.steps);
+        self.curves.get_mut(run).push(episode.steps);
     }
 
     fn finished(&mut self, run: u64, outcome: GridOutcome, _: &[[f64; N_ACTIONS]]) {
         let (cell, replicate) = self.space.locate(run);
-        let at = self
-            .curves
-            .iter()
-            .position(|(id, _)| *id == run)
-            .expect("a started run");
-        let (_, curve) = self.curves.swap_remove(at);
+        let curve = self.curves.finish(run);
         (self.done)(FinishedRun {
             record: with_outcome(self.space.blank_record(cell, replicate), &outcome),
             curves: vec![curve.finish()],
@@ -267,7 +256,7 @@ impl<R: Rule> Prepared for Grid<R> {
             trainings: &trainings,
             grid: self,
             next,
-            curves: Vec::new(),
+            curves: InFlight::default(),
             abandon,
             done,
         })

@@ -24,7 +24,7 @@ pub mod curve;
 pub mod grid;
 pub mod record;
 
-pub use curve::{CurveAccumulator, CurveLayout};
+pub use curve::{CurveAccumulator, CurveLayout, InFlight};
 pub use record::{Column, ColumnKind, RunRecord, Value};
 
 /// A world: its part in reading specs ([`SpecWorld`]) and what it prepares for an experiment.
