@@ -30,7 +30,7 @@ use std::process::ExitCode;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use srl::agent::policy::{AdviceMode, Fraction, choose, greedy_first};
+use srl::agent::policy::{AdviceMode, Fraction, OneLane, choose, greedy_first};
 use srl::agent::rule::{NextState, QLearning, Rule, target, update};
 use srl::agent::{AgentParams, Chance};
 use srl::error::Diagnostics;
@@ -258,6 +258,8 @@ impl Chain {
                     true,
                     advised,
                     AdviceMode::Override,
+                    // The next state is the action's: one run branches on the comparison.
+                    OneLane::Branches,
                     &fraction,
                     epsilon,
                     &mut explore,

@@ -74,6 +74,17 @@ impl<L: Lanes> Fraction<L> {
     }
 }
 
+/// How one lane (width 1) finds its greedy action; across lanes every lane selects.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OneLane {
+    /// By selects, as the lanes do: faster where the next state does not wait for the
+    /// action's value (the cart-pole, whose next state comes from the physics).
+    Selects,
+    /// By branches, the running comparison: faster where the next state is looked up by the
+    /// action (the grid world), since a predicted branch lets the processor run ahead to it.
+    Branches,
+}
+
 /// What the behaviour policy chose in every lane.
 #[derive(Debug, Clone, Copy)]
 pub struct Choice<L: Lanes> {
@@ -81,7 +92,9 @@ pub struct Choice<L: Lanes> {
     pub action: L::U,
     /// Lanes where the advised action is to be taken instead (the caller knows it).
     pub follow: L::M,
-    /// The greedy action with ties broken by lowest index (what an evaluation would take).
+    /// The greedy action with ties broken by lowest index (what an evaluation would take);
+    /// with [`OneLane::Branches`] at width 1 where the advice is followed, none (the number
+    /// of actions): the comparison is skipped then ([`greedy_first`] gives it).
     pub first: L::U,
 }
 
@@ -146,6 +159,7 @@ pub fn choose<L: Lanes, const A: usize>(
     active: L::M,
     advised: L::M,
     mode: AdviceMode,
+    greedy: OneLane,
     fraction: &Fraction<L>,
     epsilon: L::U,
     explore: &mut Xoshiro<L::U>,
@@ -164,6 +178,9 @@ pub fn choose<L: Lanes, const A: usize>(
             (exploring, fraction.follows(exploring & advised, supervise))
         }
     };
+    if L::WIDTH == 1 && greedy == OneLane::Branches {
+        return choose_one::<L, A>(q, active, exploring, follow, explore);
+    }
     let hits = maxima(q);
     // Each mask subtracted as the all-bits word (−1) it is counts it.
     let ties = hits
@@ -198,6 +215,77 @@ pub fn choose<L: Lanes, const A: usize>(
     }
     Choice {
         action: L::U::select(random, drawn, kth),
+        follow,
+        first,
+    }
+}
+
+/// [`choose`] for one lane with [`OneLane::Branches`], once the advice and the ε draw are
+/// settled: the same draws and the same action, with branches where the lanes select. The
+/// greedy action is the running comparison (the first maximum, as [`greedy_first`] for the
+/// values a Q-table holds); its branches predict well and let the processor run ahead to the
+/// next state, where selects put every comparison on the path from one state to the next
+/// (benches/README.md, "Seams"). Tested against rand's draws below.
+#[inline(always)]
+fn choose_one<L: Lanes, const A: usize>(
+    q: &[L::F; A],
+    active: L::M,
+    exploring: L::M,
+    follow: L::M,
+    explore: &mut Xoshiro<L::U>,
+) -> Choice<L> {
+    if follow.any() {
+        // The advice is taken: nothing more is drawn, and the action is the advice's.
+        let none = L::U::splat(A as u64);
+        return Choice {
+            action: none,
+            follow,
+            first: none,
+        };
+    }
+    let (mut pick, mut best, mut ties) = (0, q[0].lane(0), 1u32);
+    for (a, v) in q.iter().enumerate().skip(1) {
+        let v = v.lane(0);
+        if v > best {
+            (pick, best, ties) = (a, v, 1);
+        } else if v == best {
+            ties += 1;
+        }
+    }
+    let first = L::U::splat(pick as u64);
+    let random = exploring.and_not(follow).any();
+    let tied = ties > 1 && active.and_not(exploring | follow).any();
+    if !(random || tied) {
+        return Choice {
+            action: first,
+            follow,
+            first,
+        };
+    }
+    let range = if random { A as u64 } else { u64::from(ties) };
+    let all = L::M::splat(true);
+    let x = explore.next_if(all);
+    let drawn = below(x, L::U::splat(range), all, explore);
+    if random {
+        return Choice {
+            action: drawn,
+            follow,
+            first,
+        };
+    }
+    // The k-th tied action in index order.
+    let (mut k, mut kth) = (drawn.lane(0), pick);
+    for (a, v) in q.iter().enumerate() {
+        if v.lane(0) == best {
+            if k == 0 {
+                kth = a;
+                break;
+            }
+            k -= 1;
+        }
+    }
+    Choice {
+        action: L::U::splat(kth as u64),
         follow,
         first,
     }
@@ -269,8 +357,10 @@ mod tests {
                 .iter()
                 .map(|&s| SrlRng::seed_from_u64(s + 5))
                 .collect();
-            let mut e1 = Xoshiro::<u64>::from_states(|_| xoshiro_state(seeds[0]));
-            let mut s1 = Xoshiro::<u64>::from_states(|_| xoshiro_state(seeds[0] + 5));
+            // One generator pair per way of one lane (selects, branches).
+            let mut e1 = [0; 2].map(|_| Xoshiro::<u64>::from_states(|_| xoshiro_state(seeds[0])));
+            let mut s1 =
+                [0; 2].map(|_| Xoshiro::<u64>::from_states(|_| xoshiro_state(seeds[0] + 5)));
             let mut e4 = Xoshiro::from_states(|l| xoshiro_state(seeds[l]));
             let mut s4 = Xoshiro::from_states(|l| xoshiro_state(seeds[l] + 5));
             let one = Fraction::<Scalar>::new(|_| f);
@@ -310,23 +400,28 @@ mod tests {
                     Mask::from_fn(|l| active[l]),
                     advised,
                     AdviceMode::Override,
+                    OneLane::Selects,
                     &four,
                     Word::splat(eps),
                     &mut e4,
                     &mut s4,
                 );
                 let taken = c.taken(adv);
-                let c1 = choose::<Scalar, 4>(
-                    &rows[0],
-                    true,
-                    advice[0].is_some(),
-                    AdviceMode::Override,
-                    &one,
-                    eps,
-                    &mut e1,
-                    &mut s1,
-                );
-                let taken1 = c1.taken(advice[0].unwrap_or(0) as u64);
+                let taken1 = [OneLane::Selects, OneLane::Branches].map(|greedy| {
+                    let i = greedy as usize;
+                    choose::<Scalar, 4>(
+                        &rows[0],
+                        true,
+                        advice[0].is_some(),
+                        AdviceMode::Override,
+                        greedy,
+                        &one,
+                        eps,
+                        &mut e1[i],
+                        &mut s1[i],
+                    )
+                    .taken(advice[0].unwrap_or(0) as u64)
+                });
                 for l in 0..4 {
                     if let Some(expected) = expected[l] {
                         assert_eq!(
@@ -338,13 +433,20 @@ mod tests {
                         );
                     }
                 }
-                assert_eq!(Some(taken1 as usize), expected[0]);
+                for one in taken1 {
+                    assert_eq!(Some(one as usize), expected[0]);
+                }
             }
             // The same draws were made.
             let (e, s) = (e4.next_if(Mask::splat(true)), s4.next_if(Mask::splat(true)));
+            let (e0, s0) = (explore[0].clone(), supervise[0].clone());
             for l in 0..4 {
                 assert_eq!(e.lane(l), explore[l].next_u64());
                 assert_eq!(s.lane(l), supervise[l].next_u64());
+            }
+            for (e1, s1) in e1.iter_mut().zip(s1.iter_mut()) {
+                assert_eq!(e1.next_if(true), e0.clone().next_u64());
+                assert_eq!(s1.next_if(true), s0.clone().next_u64());
             }
         }
     }
@@ -356,8 +458,9 @@ mod tests {
         for f in [0.0, 0.5, 1.0] {
             let mut explore = SrlRng::seed_from_u64(2);
             let mut supervise = SrlRng::seed_from_u64(3);
-            let mut e1 = Xoshiro::<u64>::from_states(|_| xoshiro_state(2));
-            let mut s1 = Xoshiro::<u64>::from_states(|_| xoshiro_state(3));
+            // One generator pair per way of one lane (selects, branches).
+            let mut e1 = [0; 2].map(|_| Xoshiro::<u64>::from_states(|_| xoshiro_state(2)));
+            let mut s1 = [0; 2].map(|_| Xoshiro::<u64>::from_states(|_| xoshiro_state(3)));
             let fraction = Fraction::<Scalar>::new(|_| f);
             let eps = Chance::new(0.3);
             for _ in 0..50_000 {
@@ -396,20 +499,31 @@ mod tests {
                     }
                     action
                 };
-                let c = choose::<Scalar, 3>(
-                    &row,
-                    true,
-                    advised,
-                    AdviceMode::Explore,
-                    &fraction,
-                    eps.threshold(),
-                    &mut e1,
-                    &mut s1,
-                );
-                assert_eq!(c.taken(lq), expected, "{row:?} advised {advised}");
+                for greedy in [OneLane::Selects, OneLane::Branches] {
+                    let i = greedy as usize;
+                    let c = choose::<Scalar, 3>(
+                        &row,
+                        true,
+                        advised,
+                        AdviceMode::Explore,
+                        greedy,
+                        &fraction,
+                        eps.threshold(),
+                        &mut e1[i],
+                        &mut s1[i],
+                    );
+                    assert_eq!(
+                        c.taken(lq),
+                        expected,
+                        "{row:?} advised {advised} {greedy:?}"
+                    );
+                }
             }
-            assert_eq!(e1.next_if(true), explore.next_u64());
-            assert_eq!(s1.next_if(true), supervise.next_u64());
+            let (e, s) = (explore.next_u64(), supervise.next_u64());
+            for (e1, s1) in e1.iter_mut().zip(s1.iter_mut()) {
+                assert_eq!(e1.next_if(true), e);
+                assert_eq!(s1.next_if(true), s);
+            }
         }
     }
 

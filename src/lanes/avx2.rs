@@ -349,7 +349,7 @@ impl Word for U4 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::agent::policy::{AdviceMode, Fraction, choose};
+    use crate::agent::policy::{AdviceMode, Fraction, OneLane, choose};
     use crate::lanes::rng::{Xoshiro, below};
     use crate::lanes::{Floats, Masks, Wide};
     use rand::{RngExt, SeedableRng};
@@ -481,6 +481,7 @@ mod tests {
                     M4::from_fn(|l| active[l]),
                     M4::from_fn(|l| advised[l]),
                     mode,
+                    OneLane::Selects,
                     &h,
                     U4::splat(eps),
                     &mut e1,
@@ -491,6 +492,7 @@ mod tests {
                     Masks::from_fn(|l| active[l]),
                     Masks::from_fn(|l| advised[l]),
                     mode,
+                    OneLane::Selects,
                     &p,
                     crate::lanes::Bits::splat(eps),
                     &mut e2,

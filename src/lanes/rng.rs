@@ -39,6 +39,10 @@ impl<U: Word> Xoshiro<U> {
     #[inline(always)]
     pub fn next_if(&mut self, draw: U::Mask) -> U {
         let [s0, s1, s2, s3] = self.s;
+        // One lane: a branch (its outcome the run's, well predicted) instead of four selects.
+        if U::WIDTH == 1 && !draw.any() {
+            return s0.add(s3).rotl::<23, 41>().add(s0);
+        }
         let out = s0.add(s3).rotl::<23, 41>().add(s0);
         let t = s1.shl::<17>();
         let n2 = s2.xor(s0);

@@ -10,7 +10,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use rand::RngExt;
 
-use crate::agent::policy::{AdviceMode, Fraction, choose};
+use crate::agent::policy::{AdviceMode, Fraction, OneLane, choose};
 use crate::agent::rule::{NextState, QLearning, Rule, target, update};
 use crate::agent::{AgentParams, Chance, QTable};
 use crate::control::battery::{Battery, battery, evenly_spaced};
@@ -585,6 +585,7 @@ impl<'t, 'a, R: Rule> CartPoleLearner<'t, 'a, R> {
             true,
             advised,
             AdviceMode::Explore,
+            OneLane::Selects,
             &self.fraction,
             self.epsilon,
             &mut self.explore,

@@ -206,7 +206,7 @@ impl<'a, R: Rule> GridTraining<'a, R> {
     /// A learner for this training: a fresh Q-table and the run's generators, one episode
     /// at a time (no evaluations).
     pub fn learner(&self, seeds: &RunSeeds) -> GridLearner<'_, 'a, R> {
-        let mut group = Group::new(self.world, self.rule);
+        let mut group = Group::new(self.world, self.rule, true);
         group.prepare(0, (0, self, *seeds));
         GridLearner {
             group,
@@ -313,7 +313,7 @@ impl<R: Rule> GridLearner<'_, '_, R> {
     pub fn episode(&mut self) -> (u32, f64) {
         self.episode += 1;
         self.group.begin_episode(0, self.episode);
-        while self.group.tick(&self.tables) == 0 {}
+        lanes::ticks(std::slice::from_mut(&mut self.group), &self.tables);
         self.group.so_far(0)
     }
 }

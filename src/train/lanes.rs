@@ -14,7 +14,7 @@ use super::cartpole::{
     CartPoleEpisode, CartPoleEpisodeStats, CartPoleLearner, CartPoleOutcome, CartPoleTraining,
     Evaluation, Scores, Transition,
 };
-use crate::agent::policy::{AdviceMode, Fraction, choose};
+use crate::agent::policy::{AdviceMode, Fraction, OneLane, choose};
 use crate::agent::rule::{NextState, QLearning, Rule, target, update};
 use crate::agent::{Chance, QTable};
 use crate::env::boxes::Boxes;
@@ -296,6 +296,7 @@ impl<'t, 'a: 't, L: Lanes, R: Rule> Group<'t, 'a, L, R> {
             training,
             advised,
             AdviceMode::Explore,
+            OneLane::Selects,
             &half.fraction,
             half.epsilon,
             &mut half.explore,

@@ -17,7 +17,7 @@
 
 use super::{ConvergenceTracker, EvaluationCache, GridEpisode, GridOutcome, GridTraining, Streams};
 use crate::agent::Chance;
-use crate::agent::policy::{AdviceMode, Fraction, choose, greedy_first};
+use crate::agent::policy::{AdviceMode, Fraction, OneLane, choose, greedy_first};
 use crate::agent::rule::{NextState, QLearning, Rule, target, update};
 use crate::env::gridworld::{GridWorld, N_ACTIONS};
 pub use crate::lanes::Isa;
@@ -100,8 +100,8 @@ impl<'t, 'a: 't, R: Rule> Kernel for Run<'_, 't, 'a, R> {
 
 /// The runs `control` hands out, [`GROUPS`] groups of lanes as wide as `L` at a time; where
 /// `L` is one wide (one run alone, and the baseline instruction set of x86-64,
-/// `lanes::dispatch`) one run at a time, which measured faster than eight side by side there
-/// (benches/README.md).
+/// `lanes::dispatch`) one run at a time, which measured faster there than eight side by side
+/// and than two one-wide groups in turn (benches/README.md).
 #[inline(always)]
 pub(super) fn drive<'t, 'a: 't, L: Lanes, R: Rule>(
     control: &mut dyn GridLaneControl<'t, 'a, R>,
@@ -113,7 +113,10 @@ pub(super) fn drive<'t, 'a: 't, L: Lanes, R: Rule>(
     let rule = first.1.rule;
     let tables = Tables::new(world);
     let used = if L::WIDTH == 1 { 1 } else { GROUPS };
-    let mut groups: Vec<Group<'t, 'a, L, R>> = (0..used).map(|_| Group::new(world, rule)).collect();
+    // An array, sliced to a length fixed for `L`, so that the loops over it unroll.
+    let mut all: [Group<'t, 'a, L, R>; GROUPS] =
+        std::array::from_fn(|g| Group::new(world, rule, g < used));
+    let groups = &mut all[..used];
     let mut pending = Some(first);
     let mut exhausted = false;
     loop {
@@ -145,32 +148,73 @@ pub(super) fn drive<'t, 'a: 't, L: Lanes, R: Rule>(
         {
             return true;
         }
-        for group in groups.iter_mut() {
-            let ended = group.tick(&tables);
-            if ended == 0 {
-                continue;
+        let ended = ticks(groups, &tables);
+        for (group, &ended) in groups.iter_mut().zip(ended.iter()) {
+            if ended != 0 && !group.end(ended, world, control) {
+                return false;
             }
-            for l in 0..L::WIDTH {
-                if ended >> l & 1 == 0 {
-                    continue;
-                }
-                if group.lanes[l].run.is_none() {
-                    // An idle lane steps on its own rows; start it over.
-                    group.lanes[l].state = world.start();
-                    group.steps = group.steps.with_lane(l, 0);
-                    continue;
-                }
-                let (steps, episode_return) = group.so_far(l);
-                let lane = &mut group.lanes[l];
-                if lane.end_episode(steps, episode_return, control) {
-                    let episode = lane.episode + 1;
-                    if !group.begin(l, episode, control) {
-                        return false;
-                    }
-                } else {
-                    group.idle(l);
-                }
-            }
+        }
+    }
+}
+
+/// Ticks `groups` in turn until an episode ends somewhere (only then can a lane need a run);
+/// returns the lanes whose episode ended, as bits, per group. Meanwhile the lanes' states,
+/// and for one lane also its generators, steps and return, are held in locals ([`Held`]),
+/// which the compiler may keep in registers: in the groups, which the episode ends reach by
+/// reference, each would be stored and loaded again every step, on the path from one step to
+/// the next. (Across lanes the vectors stay in the groups: there they measured faster, the
+/// registers being taken.)
+#[inline(always)]
+pub(super) fn ticks<L: Lanes, R: Rule>(
+    groups: &mut [Group<'_, '_, L, R>],
+    tables: &Tables<'_>,
+) -> [u32; GROUPS] {
+    let mut held: [Held<L>; GROUPS] = std::array::from_fn(|_| Held::default());
+    for (group, held) in groups.iter().zip(held.iter_mut()) {
+        group.hold(held);
+    }
+    let mut ended = [0u32; GROUPS];
+    loop {
+        let mut any = 0;
+        for ((group, ended), held) in groups.iter_mut().zip(ended.iter_mut()).zip(held.iter_mut()) {
+            *ended = group.tick(tables, held);
+            any |= *ended;
+        }
+        if any != 0 {
+            break;
+        }
+    }
+    for (group, held) in groups.iter_mut().zip(held.iter()) {
+        group.take_back(held);
+    }
+    ended
+}
+
+/// What [`ticks`] holds in locals: the lanes' states, and for one lane ([`Held::ALL`]) its
+/// generators, steps and return.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Held<L: Lanes> {
+    states: [usize; GROUP_LANES],
+    explore: Xoshiro<L::U>,
+    supervise: Xoshiro<L::U>,
+    steps: L::U,
+    returns: L::F,
+}
+
+impl<L: Lanes> Held<L> {
+    /// Whether the vectors are held too (one lane), not only the states.
+    const ALL: bool = L::WIDTH == 1;
+}
+
+impl<L: Lanes> Default for Held<L> {
+    #[inline(always)]
+    fn default() -> Self {
+        Held {
+            states: [0; GROUP_LANES],
+            explore: Xoshiro::from_states(|_| [0; 4]),
+            supervise: Xoshiro::from_states(|_| [0; 4]),
+            steps: L::U::splat(0),
+            returns: L::F::splat(0.0),
         }
     }
 }
@@ -369,7 +413,7 @@ unsafe fn row(q: &[[f64; N_ACTIONS]], s: usize) -> &[f64; N_ACTIONS] {
 }
 
 impl<'t, 'a, L: Lanes, R: Rule> Group<'t, 'a, L, R> {
-    pub(super) fn new(world: &GridWorld, rule: R) -> Self {
+    pub(super) fn new(world: &GridWorld, rule: R, used: bool) -> Self {
         const {
             assert!(
                 L::WIDTH <= GROUP_LANES,
@@ -387,11 +431,44 @@ impl<'t, 'a, L: Lanes, R: Rule> Group<'t, 'a, L, R> {
             steps: L::U::splat(0),
             returns: L::F::splat(0.0),
             last_step: L::U::splat(0),
-            // The lanes past the width of `L` are never touched: they hold no table.
+            // The lanes past the width of `L` (and those of an unused group) are never
+            // touched: they hold no table.
             lanes: std::array::from_fn(|l| {
-                let states = if l < L::WIDTH { world.n_states() } else { 0 };
+                let states = if used && l < L::WIDTH {
+                    world.n_states()
+                } else {
+                    0
+                };
                 Lane::idle(states, world.start())
             }),
+        }
+    }
+
+    /// Copies what the ticks change into `held` ([`ticks`]).
+    #[inline(always)]
+    fn hold(&self, held: &mut Held<L>) {
+        for (state, lane) in held.states.iter_mut().zip(self.lanes.iter()) {
+            *state = lane.state;
+        }
+        if Held::<L>::ALL {
+            held.explore = self.explore;
+            held.supervise = self.supervise;
+            held.steps = self.steps;
+            held.returns = self.returns;
+        }
+    }
+
+    /// Takes back what the ticks changed in `held`.
+    #[inline(always)]
+    fn take_back(&mut self, held: &Held<L>) {
+        for (lane, &state) in self.lanes.iter_mut().zip(held.states.iter()) {
+            lane.state = state;
+        }
+        if Held::<L>::ALL {
+            self.explore = held.explore;
+            self.supervise = held.supervise;
+            self.steps = held.steps;
+            self.returns = held.returns;
         }
     }
 
@@ -461,6 +538,40 @@ impl<'t, 'a, L: Lanes, R: Rule> Group<'t, 'a, L, R> {
         (self.steps.lane(l) as u32, self.returns.lane(l))
     }
 
+    /// After a tick whose episodes ended in the lanes of `ended` (bits): each run's episode
+    /// end, and the next episode or the lane idle; an idle lane starts over. Returns `false`
+    /// when abandoned.
+    #[inline(always)]
+    fn end(
+        &mut self,
+        ended: u32,
+        world: &GridWorld,
+        control: &mut dyn GridLaneControl<'t, 'a, R>,
+    ) -> bool {
+        for l in 0..L::WIDTH {
+            if ended >> l & 1 == 0 {
+                continue;
+            }
+            if self.lanes[l].run.is_none() {
+                // An idle lane steps on its own rows; start it over.
+                self.lanes[l].state = world.start();
+                self.steps = self.steps.with_lane(l, 0);
+                continue;
+            }
+            let (steps, episode_return) = self.so_far(l);
+            let lane = &mut self.lanes[l];
+            if lane.end_episode(steps, episode_return, control) {
+                let episode = lane.episode + 1;
+                if !self.begin(l, episode, control) {
+                    return false;
+                }
+            } else {
+                self.idle(l);
+            }
+        }
+        true
+    }
+
     /// Begins training episode `episode` in lane `l`. Returns `false` when abandoned.
     #[inline(always)]
     fn begin(
@@ -504,16 +615,29 @@ impl<'t, 'a, L: Lanes, R: Rule> Group<'t, 'a, L, R> {
     /// One step of every lane: choose, step, target, update, advance (CleanRL's order).
     /// Returns the lanes whose episode ended, as bits.
     #[inline(always)]
-    pub(super) fn tick(&mut self, tables: &Tables<'_>) -> u32 {
+    fn tick(&mut self, tables: &Tables<'_>, held: &mut Held<L>) -> u32 {
+        let all = Held::<L>::ALL;
+        let states = &mut held.states;
+        let (explore, supervise) = if all {
+            (&mut held.explore, &mut held.supervise)
+        } else {
+            (&mut self.explore, &mut self.supervise)
+        };
         let mut advice = [0u64; GROUP_LANES];
         let mut rows: [&[f64; N_ACTIONS]; GROUP_LANES] = [&[0.0; N_ACTIONS]; GROUP_LANES];
         let mut watched = 0u32;
+        // One lane without advice in this episode (a run alone, unsupervised) looks none up.
+        let unadvised = L::WIDTH == 1 && !self.lanes[0].advised;
         for (l, lane) in self.lanes[..L::WIDTH].iter().enumerate() {
-            let s = lane.state;
+            let s = states[l];
             // SAFETY: every state is below n_states (`Tables`), the rows of every lane's
             // table and the entries of its advice table and watch set.
             unsafe {
-                advice[l] = u64::from(*lane.taken.get_unchecked(s));
+                advice[l] = if unadvised {
+                    u64::from(NO_ADVICE)
+                } else {
+                    u64::from(*lane.taken.get_unchecked(s))
+                };
                 rows[l] = row(&lane.q, s);
                 let word = *lane.watch.get_unchecked(s / 64);
                 watched |= ((word >> (s % 64)) as u32 & 1) << l;
@@ -530,10 +654,12 @@ impl<'t, 'a, L: Lanes, R: Rule> Group<'t, 'a, L, R> {
             L::M::splat(true),
             advised,
             AdviceMode::Override,
+            // The next state is looked up by the action.
+            OneLane::Branches,
             &self.fraction,
             self.epsilon,
-            &mut self.explore,
-            &mut self.supervise,
+            explore,
+            supervise,
         );
         let chosen = choice.taken(advice);
         let mut action = [0u64; GROUP_LANES];
@@ -548,7 +674,7 @@ impl<'t, 'a, L: Lanes, R: Rule> Group<'t, 'a, L, R> {
         let mut terminal = [false; GROUP_LANES];
         let mut next = [0usize; GROUP_LANES];
         for (l, lane) in self.lanes[..L::WIDTH].iter().enumerate() {
-            let (s, a) = (lane.state, action[l] as usize & 3);
+            let (s, a) = (states[l], action[l] as usize & 3);
             // SAFETY: s is a state (below n_states), and so is the state it leads to.
             let (n, r) = unsafe { tables.step(s, a) };
             next[l] = n;
@@ -558,7 +684,11 @@ impl<'t, 'a, L: Lanes, R: Rule> Group<'t, 'a, L, R> {
             let (here, there) = unsafe { (row(&lane.q, s), row(&lane.q, n)) };
             next_rows[l] = there;
             // SAFETY: as above.
-            let b = unsafe { *lane.taken.get_unchecked(n) };
+            let b = if unadvised {
+                NO_ADVICE
+            } else {
+                unsafe { *lane.taken.get_unchecked(n) }
+            };
             advised_next[l] = b != NO_ADVICE;
             advised_value[l] = there[usize::from(b) % N_ACTIONS];
             old[l] = here[a];
@@ -586,15 +716,26 @@ impl<'t, 'a, L: Lanes, R: Rule> Group<'t, 'a, L, R> {
                 L::F::select(chosen.equal(L::U::splat(a as u64)), new, q[a])
             });
             let after = greedy_first::<L, N_ACTIONS>(&updated);
-            changed = (!choice.first.equal(after)).bits() & watched;
+            // One lane that followed advice has no greedy action from the policy.
+            let before = if L::WIDTH == 1 && choice.follow.any() {
+                greedy_first::<L, N_ACTIONS>(&q)
+            } else {
+                choice.first
+            };
+            changed = (!before.equal(after)).bits() & watched;
         }
-        self.steps = self.steps.add(L::U::splat(1));
-        self.returns = self.returns + reward;
-        let ended = terminal | self.steps.greater(self.last_step);
+        let (steps, returns) = if all {
+            (&mut held.steps, &mut held.returns)
+        } else {
+            (&mut self.steps, &mut self.returns)
+        };
+        *steps = steps.add(L::U::splat(1));
+        *returns = *returns + reward;
+        let ended = terminal | steps.greater(self.last_step);
         let mut new_values = [0.0; GROUP_LANES];
         new.store(&mut new_values[..L::WIDTH]);
         for (l, lane) in self.lanes[..L::WIDTH].iter_mut().enumerate() {
-            let s = lane.state;
+            let s = states[l];
             debug_assert!(s < lane.q.len());
             // SAFETY: s is a state.
             let here = unsafe { lane.q.get_unchecked_mut(s) };
@@ -606,7 +747,7 @@ impl<'t, 'a, L: Lanes, R: Rule> Group<'t, 'a, L, R> {
                     .dirty = true;
                 lane.watch.fill(0);
             }
-            lane.state = next[l];
+            states[l] = next[l];
         }
         ended.bits()
     }
