@@ -24,12 +24,12 @@ from gymnasium.vector.utils import batch_space
 from . import _srl
 from ._spec import overrides
 
-_BIG = np.finfo(np.float64).max
-
-
 def _cartpole_space() -> spaces.Box:
-    # x and the velocities are bounded only by the physics; theta is observed wrapped.
-    high = np.array([_BIG, _BIG, np.pi, _BIG], dtype=np.float64)
+    # x and the velocities are bounded only by the physics (the track's end terminates the
+    # swing-up, not the balance task's truncation), so unbounded: `np.inf`, which `sample()`
+    # draws from a normal distribution (finite bounds of float64's maximum overflowed it);
+    # theta is observed wrapped to [-pi, pi).
+    high = np.array([np.inf, np.inf, np.pi, np.inf], dtype=np.float64)
     return spaces.Box(low=-high, high=high, dtype=np.float64)
 
 

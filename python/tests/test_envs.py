@@ -23,6 +23,23 @@ def test_every_registered_env_passes_gymnasiums_checker(env_id):
 
 
 @pytest.mark.parametrize("env_id", ["srl/CartPoleSwingUp-v0", "srl/CartPoleBalance-v0", "srl/GridWorld-v0"])
+def test_every_space_samples_what_it_contains(env_id):
+    # Bounds of float64's maximum made Box.sample() overflow (high - low); unbounded is inf.
+    env = gym.make(env_id)
+    envs = gym.make_vec(env_id, num_envs=4, vectorization_mode="vector_entry_point")
+    for space in (env.observation_space, env.action_space, envs.observation_space, envs.action_space):
+        space.seed(5)
+        for _ in range(100):
+            x = space.sample()
+            assert space.contains(x)
+            assert np.all(np.isfinite(x))
+    obs, _ = env.reset(seed=1)
+    assert env.observation_space.contains(obs)
+    batch, _ = envs.reset(seed=1)
+    assert envs.observation_space.contains(batch)
+
+
+@pytest.mark.parametrize("env_id", ["srl/CartPoleSwingUp-v0", "srl/CartPoleBalance-v0", "srl/GridWorld-v0"])
 def test_make_vec_returns_the_batched_env(env_id):
     envs = gym.make_vec(env_id, num_envs=8, vectorization_mode="vector_entry_point")
     assert isinstance(envs, (srl.CartPoleVectorEnv, srl.GridWorldVectorEnv))
