@@ -24,6 +24,12 @@ from gymnasium.vector.utils import batch_space
 from . import _srl
 from ._spec import overrides
 
+def _entropy_seed() -> int:
+    """A seed from the operating system's entropy, for an env's first reset without one (as
+    Gymnasium's own envs draw theirs): unseeded envs start apart, a seed makes them repeat."""
+    return int(np.random.SeedSequence().generate_state(1, dtype=np.uint64)[0])
+
+
 def _cartpole_space() -> spaces.Box:
     # x and the velocities are bounded only by the physics (the track's end terminates the
     # swing-up, not the balance task's truncation), so unbounded: `np.inf`, which `sample()`
@@ -54,9 +60,13 @@ class CartPoleEnv(gymnasium.Env):
         self.n_boxes = self._core.n_boxes
         self.n_balance_boxes = self._core.n_balance_boxes
         self.max_steps = self._core.max_steps
+        self._seeded = False
 
     def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
         super().reset(seed=seed)
+        if seed is None and not self._seeded:
+            seed = _entropy_seed()
+        self._seeded = True
         state = None if options is None else options.get("state")
         if state is not None:
             state = [float(v) for v in state]
@@ -131,10 +141,15 @@ class CartPoleVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.n_boxes = self._core.n_boxes
+        self._seeded = False
 
     def reset(self, *, seed=None, options=None):
         if isinstance(seed, (list, tuple)):
             seed = seed[0]
+        if seed is None and not self._seeded:
+            # Each env of the batch gets its own stream from this seed.
+            seed = _entropy_seed()
+        self._seeded = True
         obs, boxes = self._core.reset(seed)
         return obs, {"box": boxes}
 

@@ -114,6 +114,20 @@ def test_rewards_and_termination_follow_the_tasks():
     assert not np.array_equal(balance.reset(seed=6)[0], first)
 
 
+def test_unseeded_envs_start_apart_and_a_seed_repeats():
+    # As Gymnasium's CartPole: the first reset without a seed draws one from OS entropy.
+    starts = [gym.make("srl/CartPoleBalance-v0").reset()[0] for _ in range(4)]
+    assert len({tuple(s) for s in starts}) == 4
+    batch = gym.make_vec("srl/CartPoleBalance-v0", num_envs=64, vectorization_mode="vector_entry_point")
+    obs, _ = batch.reset()
+    assert len({tuple(o) for o in obs}) == 64
+    assert np.array_equal(batch.reset(seed=9)[0], batch.reset(seed=9)[0])
+    env = gym.make("srl/CartPoleBalance-v0")
+    first = env.reset(seed=3)[0]
+    env.reset()  # later unseeded resets continue the stream
+    assert np.array_equal(env.reset(seed=3)[0], first)
+
+
 def test_episodes_are_truncated_at_max_steps():
     env = srl.CartPoleSwingUpEnv(max_steps=7)
     env.reset()
