@@ -170,8 +170,8 @@ pub(super) fn ticks<L: Lanes, R: Rule>(
     tables: &Tables<'_>,
 ) -> [u32; GROUPS] {
     let mut held: [Held<L>; GROUPS] = std::array::from_fn(|_| Held::default());
-    for (group, held) in groups.iter().zip(held.iter_mut()) {
-        group.hold(held);
+    for (group, held) in groups.iter_mut().zip(held.iter_mut()) {
+        group.swap_held(held);
     }
     let mut ended = [0u32; GROUPS];
     loop {
@@ -184,8 +184,8 @@ pub(super) fn ticks<L: Lanes, R: Rule>(
             break;
         }
     }
-    for (group, held) in groups.iter_mut().zip(held.iter()) {
-        group.take_back(held);
+    for (group, held) in groups.iter_mut().zip(held.iter_mut()) {
+        group.swap_held(held);
     }
     ended
 }
@@ -444,31 +444,18 @@ impl<'t, 'a, L: Lanes, R: Rule> Group<'t, 'a, L, R> {
         }
     }
 
-    /// Copies what the ticks change into `held` ([`ticks`]).
+    /// Swaps what the ticks change with `held` ([`ticks`]: before the ticks, to hold it, and
+    /// after them, to take it back).
     #[inline(always)]
-    fn hold(&self, held: &mut Held<L>) {
-        for (state, lane) in held.states.iter_mut().zip(self.lanes.iter()) {
-            *state = lane.state;
+    fn swap_held(&mut self, held: &mut Held<L>) {
+        for (lane, state) in self.lanes.iter_mut().zip(held.states.iter_mut()) {
+            std::mem::swap(&mut lane.state, state);
         }
         if Held::<L>::ALL {
-            held.explore = self.explore;
-            held.supervise = self.supervise;
-            held.steps = self.steps;
-            held.returns = self.returns;
-        }
-    }
-
-    /// Takes back what the ticks changed in `held`.
-    #[inline(always)]
-    fn take_back(&mut self, held: &Held<L>) {
-        for (lane, &state) in self.lanes.iter_mut().zip(held.states.iter()) {
-            lane.state = state;
-        }
-        if Held::<L>::ALL {
-            self.explore = held.explore;
-            self.supervise = held.supervise;
-            self.steps = held.steps;
-            self.returns = held.returns;
+            std::mem::swap(&mut self.explore, &mut held.explore);
+            std::mem::swap(&mut self.supervise, &mut held.supervise);
+            std::mem::swap(&mut self.steps, &mut held.steps);
+            std::mem::swap(&mut self.returns, &mut held.returns);
         }
     }
 
